@@ -1,0 +1,68 @@
+"""Control laws of the study: altitude Eq. (13) without feed-forward, PD Eqs. (15)-(16).
+
+Every function broadcasts over a batch, so the controller node (one state) and the offline
+closed-loop simulator (many flights at once) compute the same numbers.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from altitude_lqr.gains import AltitudeGains
+from quad_sim import plant
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Gains of Eq. (15) (position: kp_x, kd_x) and Eq. (16) (attitude: kp_q, kd_q)."""
+
+    kp_x: float = 100.0
+    kd_x: float = 10.0
+    kp_q: float = 100.0
+    kd_q: float = 80.0
+
+
+def altitude_thrust(y, ydot, reference, gains: AltitudeGains,
+                    params: plant.PlantParams = plant.PlantParams()):
+    """Total thrust u1 + u2 of Eq. (13) with N1 = k1 (Eq. 14) and no feed-forward.
+
+    ``u1 + u2 = -k1*y - k2*ydot + N1*reference + M*g``; N2 multiplies zero.
+    """
+    return -gains.k1 * y - gains.k2 * ydot + gains.n1 * reference + params.hover_thrust
+
+
+def attitude_acceleration_command(state, pd: PDGains = PDGains(), r_x=0.0,
+                                  params: plant.PlantParams = plant.PlantParams()):
+    """Commanded qddot from the position law Eq. (15) cascaded into the attitude law Eq. (16).
+
+    Eq. (15) asks for ``xddot_c = kd_x*(0 - xdot) + kp_x*(r_x - x)`` (hold r_x). Inverting the
+    hover linearisation of Eq. (7), ``xddot = -g*q``, gives the attitude reference
+    ``r_q = -xddot_c/g`` and, along the same model, its rates, which are Eq. (16)'s
+    feed-forward: ``qddot_c = r_q'' + kd_q*(r_q' - qdot) + kp_q*(r_q - q)``. On the linearised
+    plant the closed-loop poles are exactly those of the two PD loops.
+    With the study's r_x = 0 and x = q = 0 the command is zero.
+    """
+    state = np.asarray(state, dtype=float)
+    x, q = state[..., plant.X], state[..., plant.Q]
+    xd, qd = state[..., plant.XDOT], state[..., plant.QDOT]
+    g = params.gravity
+    xdd = -g * q            # hover model of Eq. (7)
+    xddd = -g * qd
+    r_q = -(pd.kp_x * (r_x - x) - pd.kd_x * xd) / g
+    r_q_dot = -(-pd.kp_x * xd - pd.kd_x * xdd) / g
+    r_q_ddot = -(-pd.kp_x * xdd - pd.kd_x * xddd) / g
+    return r_q_ddot + pd.kd_q * (r_q_dot - qd) + pd.kp_q * (r_q - q)
+
+
+def split_thrust(total, qddot_command, params: plant.PlantParams = plant.PlantParams()):
+    """Rotor thrusts (u1, u2) from u1 + u2 and u2 - u1 = M*d*qddot_c (inverse of Eq. 9)."""
+    diff = params.mass * params.arm * np.asarray(qddot_command, dtype=float)
+    total = np.asarray(total, dtype=float)
+    return 0.5 * (total - diff), 0.5 * (total + diff)
+
+
+def rotor_thrusts(state, reference, gains: AltitudeGains, pd: PDGains = PDGains(),
+                  params: plant.PlantParams = plant.PlantParams()):
+    """The whole controller: state and altitude reference sample to rotor thrusts (u1, u2)."""
+    state = np.asarray(state, dtype=float)
+    total = altitude_thrust(state[..., plant.Y], state[..., plant.YDOT], reference, gains, params)
+    return split_thrust(total, attitude_acceleration_command(state, pd, 0.0, params), params)

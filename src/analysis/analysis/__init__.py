@@ -1,0 +1,1 @@
+"""Recorder, replay, offline frontier analysis, figures, report and the study driver."""

@@ -1,0 +1,33 @@
+"""Setup for the analysis ament_python package."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'analysis'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Pareto stiffness maintainers',
+    maintainer_email='maintainers@pareto-stiffness.dev',
+    description='MCAP recorder and replay, offline Pareto-front analysis, spring constant (Eq. 34), figures, report and the study driver.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'recorder=analysis.recorder_node:main',
+            'replay=analysis.replay_cli:main',
+            'analyze=analysis.analyze_cli:main',
+            'experiment=analysis.experiment_cli:main',
+        ],
+    },
+)

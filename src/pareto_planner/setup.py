@@ -1,0 +1,31 @@
+"""Setup for the pareto_planner ament_python package."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'pareto_planner'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Pareto stiffness maintainers',
+    maintainer_email='maintainers@pareto-stiffness.dev',
+    description='Trajectory design by trapezoidal direct collocation with dynamic-state-error estimators (Eqs. 23-32); the planner node.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'planner=pareto_planner.planner_node:main',
+            'plan=pareto_planner.plan_cli:main',
+        ],
+    },
+)

@@ -1,0 +1,64 @@
+"""Vectorised offline closed-loop simulator: many references flown at once.
+
+Each step is one numpy operation over the whole batch, using the same plant step
+(:func:`quad_sim.plant.step`) as the simulator node and whatever control law the caller
+passes (the study passes :func:`altitude_lqr.control_laws.rotor_thrusts`, as the controller
+node does), so the offline and the graph's numbers agree to round-off.
+"""
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from quad_sim import plant, tracking
+
+#: ``control(state[B, 6], reference_sample[B]) -> (u1[B], u2[B])``
+ControlLaw = Callable[[np.ndarray, np.ndarray], tuple]
+
+
+@dataclass
+class ClosedLoopResult:
+    """States at the sample times, thrusts and plant accelerations per step, and the metrics."""
+
+    t: np.ndarray          # (K+1,) sample times
+    reference: np.ndarray  # (B, K+1) reference samples
+    state: np.ndarray      # (B, K+1, 6)
+    thrust: np.ndarray     # (B, K, 2) u1, u2 applied over each step
+    acc: np.ndarray        # (B, K, 3) xddot, yddot, qddot in each step
+    dt: float
+
+    @property
+    def cost(self) -> np.ndarray:
+        """Actual cost per flight (experiment spec)."""
+        return tracking.actual_cost(self.acc, self.dt)
+
+    @property
+    def error(self) -> np.ndarray:
+        """Actual dynamic state error per flight (experiment spec)."""
+        return tracking.actual_error(self.reference, self.state[..., plant.Y], self.dt)
+
+
+def simulate(reference: np.ndarray, control: ControlLaw, dt: float = plant.DT,
+             params: plant.PlantParams = plant.PlantParams(),
+             x0: np.ndarray | None = None) -> ClosedLoopResult:
+    """Fly every row of ``reference`` (samples at t_k = k*dt, k = 0..K) for K steps.
+
+    The command of step k is computed from the state and the reference sample at t_k and held
+    over [t_k, t_k+1) (zero-order hold), exactly as the simulator node applies it.
+    """
+    ref = np.atleast_2d(np.asarray(reference, dtype=float))
+    if not np.all(np.isfinite(ref)):
+        raise ValueError('reference contains NaN or infinite samples')
+    batch, samples = ref.shape
+    steps = samples - 1
+    if steps < 1:
+        raise ValueError('reference needs at least two samples')
+    state = np.empty((batch, samples, plant.STATE_SIZE))
+    thrust = np.empty((batch, steps, 2))
+    acc = np.empty((batch, steps, 3))
+    state[:, 0] = plant.initial_state((batch,)) if x0 is None else x0
+    for k in range(steps):
+        u1, u2 = control(state[:, k], ref[:, k])
+        thrust[:, k, 0], thrust[:, k, 1] = u1, u2
+        state[:, k + 1], acc[:, k] = plant.step(state[:, k], u1, u2, dt, params)
+    return ClosedLoopResult(np.arange(samples) * dt, ref, state, thrust, acc, dt)

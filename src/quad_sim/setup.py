@@ -1,0 +1,30 @@
+"""Setup for the quad_sim ament_python package."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'quad_sim'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Pareto stiffness maintainers',
+    maintainer_email='maintainers@pareto-stiffness.dev',
+    description='Planar quadrotor plant (Eqs. 7-9), offline closed-loop simulator and the 1 kHz simulator node.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'sim=quad_sim.sim_node:main',
+        ],
+    },
+)
