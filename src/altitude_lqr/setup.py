@@ -19,7 +19,7 @@ setup(
     zip_safe=True,
     maintainer='Pareto stiffness maintainers',
     maintainer_email='maintainers@pareto-stiffness.dev',
-    description='Altitude LQR without feed-forward (Eqs. 12-14) and attitude/position PD laws (Eqs. 15-16); the controller node.',
+    description='Altitude LQR without feed-forward and PD laws (Eqs. 12-16); controller node.',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={

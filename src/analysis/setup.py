@@ -19,7 +19,7 @@ setup(
     zip_safe=True,
     maintainer='Pareto stiffness maintainers',
     maintainer_email='maintainers@pareto-stiffness.dev',
-    description='MCAP recorder and replay, offline Pareto-front analysis, spring constant (Eq. 34), figures, report and the study driver.',
+    description='MCAP recorder/replay, Pareto-front analysis, spring model (Eq. 34), study.',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={

@@ -19,7 +19,7 @@ setup(
     zip_safe=True,
     maintainer='Pareto stiffness maintainers',
     maintainer_email='maintainers@pareto-stiffness.dev',
-    description='Trajectory design by trapezoidal direct collocation with dynamic-state-error estimators (Eqs. 23-32); the planner node.',
+    description='Collocation trajectory design with error estimators (Eqs. 23-32); planner.',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={

@@ -19,7 +19,7 @@ setup(
     zip_safe=True,
     maintainer='Pareto stiffness maintainers',
     maintainer_email='maintainers@pareto-stiffness.dev',
-    description='Planar quadrotor plant (Eqs. 7-9), offline closed-loop simulator and the 1 kHz simulator node.',
+    description='Planar quadrotor plant (Eqs. 7-9), offline closed loop, simulator node.',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
