@@ -4,6 +4,7 @@ Every function broadcasts over a batch, so the controller node (one state) and t
 closed-loop simulator (many flights at once) compute the same numbers.
 """
 from dataclasses import dataclass
+import functools
 
 import numpy as np
 
@@ -30,27 +31,35 @@ def altitude_thrust(y, ydot, reference, gains: AltitudeGains,
     return -gains.k1 * y - gains.k2 * ydot + gains.n1 * reference + params.hover_thrust
 
 
+@functools.lru_cache(maxsize=64)
+def _attitude_coefficients(pd: PDGains, gravity: float) -> tuple[np.ndarray, float]:
+    """Coefficients c, c_r of the cascade of Eqs. (15)-(16): qddot_c = c . state + c_r * r_x."""
+    g = gravity
+    c = np.zeros(plant.STATE_SIZE)
+    c[plant.X] = pd.kp_q * pd.kp_x / g
+    c[plant.XDOT] = (pd.kp_q * pd.kd_x + pd.kd_q * pd.kp_x) / g
+    c[plant.Q] = -pd.kp_x - pd.kd_q * pd.kd_x - pd.kp_q
+    c[plant.QDOT] = -pd.kd_x - pd.kd_q
+    c.flags.writeable = False
+    return c, -pd.kp_q * pd.kp_x / g
+
+
 def attitude_acceleration_command(state, pd: PDGains = PDGains(), r_x=0.0,
                                   params: plant.PlantParams = plant.PlantParams()):
     """Commanded qddot from the position law Eq. (15) cascaded into the attitude law Eq. (16).
 
     Eq. (15) asks for ``xddot_c = kd_x*(0 - xdot) + kp_x*(r_x - x)`` (hold r_x). Inverting the
     hover linearisation of Eq. (7), ``xddot = -g*q``, gives the attitude reference
-    ``r_q = -xddot_c/g`` and, along the same model, its rates, which are Eq. (16)'s
-    feed-forward: ``qddot_c = r_q'' + kd_q*(r_q' - qdot) + kp_q*(r_q - q)``. On the linearised
-    plant the closed-loop poles are exactly those of the two PD loops.
-    With the study's r_x = 0 and x = q = 0 the command is zero.
+    ``r_q = -xddot_c/g`` and, along the same model, its rates ``r_q' = kp_x*xdot/g - kd_x*q``,
+    ``r_q'' = -kp_x*q - kd_x*qdot``, which are Eq. (16)'s feed-forward:
+    ``qddot_c = r_q'' + kd_q*(r_q' - qdot) + kp_q*(r_q - q)``. On the linearised plant the
+    closed-loop poles are exactly those of the two PD loops. The command is linear in the
+    state; it is evaluated as one dot product with the collected coefficients. With the
+    study's r_x = 0 and x = q = 0 the command is exactly zero.
     """
-    state = np.asarray(state, dtype=float)
-    x, q = state[..., plant.X], state[..., plant.Q]
-    xd, qd = state[..., plant.XDOT], state[..., plant.QDOT]
-    g = params.gravity
-    xdd = -g * q            # hover model of Eq. (7)
-    xddd = -g * qd
-    r_q = -(pd.kp_x * (r_x - x) - pd.kd_x * xd) / g
-    r_q_dot = -(-pd.kp_x * xd - pd.kd_x * xdd) / g
-    r_q_ddot = -(-pd.kp_x * xdd - pd.kd_x * xddd) / g
-    return r_q_ddot + pd.kd_q * (r_q_dot - qd) + pd.kp_q * (r_q - q)
+    c, c_r = _attitude_coefficients(pd, float(params.gravity))
+    qdd = np.asarray(state, dtype=float) @ c
+    return qdd + c_r * r_x if r_x else qdd
 
 
 def split_thrust(total, qddot_command, params: plant.PlantParams = plant.PlantParams()):
@@ -64,5 +73,23 @@ def rotor_thrusts(state, reference, gains: AltitudeGains, pd: PDGains = PDGains(
                   params: plant.PlantParams = plant.PlantParams()):
     """The whole controller: state and altitude reference sample to rotor thrusts (u1, u2)."""
     state = np.asarray(state, dtype=float)
+    if state.ndim == 1 and type(reference) is float:
+        return _rotor_thrusts_single(state, reference, gains, pd, params)
     total = altitude_thrust(state[..., plant.Y], state[..., plant.YDOT], reference, gains, params)
     return split_thrust(total, attitude_acceleration_command(state, pd, 0.0, params), params)
+
+
+def _rotor_thrusts_single(state: np.ndarray, reference: float, gains: AltitudeGains,
+                          pd: PDGains, params: plant.PlantParams) -> tuple[float, float]:
+    """:func:`rotor_thrusts` for one state in plain floats (the controller node's path).
+
+    Same formulas in the same order as the array path; the attitude dot product may differ
+    from it by round-off only (exactly zero in the nominal study).
+    """
+    x, y, q, xd, yd, qd = state.tolist()
+    total = -gains.k1 * y - gains.k2 * yd + gains.n1 * reference + params.hover_thrust
+    c, _ = _attitude_coefficients(pd, float(params.gravity))
+    cx, _, cq, cxd, _, cqd = c.tolist()
+    qdd = cx * x + cq * q + cxd * xd + cqd * qd
+    diff = params.mass * params.arm * qdd
+    return 0.5 * (total - diff), 0.5 * (total + diff)

@@ -9,9 +9,8 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-import scipy.linalg
-
 from quad_sim.plant import MASS
+import scipy.linalg
 
 
 @dataclass(frozen=True)
@@ -42,7 +41,8 @@ def validate_poles(p1: float, p2: float) -> tuple[float, float]:
         if not math.isfinite(p):
             raise ValueError(f'pole {name}={p!r} is not finite')
         if p >= 0.0:
-            raise ValueError(f'pole {name}={p!r} is not negative: the altitude loop would be unstable')
+            raise ValueError(f'pole {name}={p!r} is not negative: '
+                             'the altitude loop would be unstable')
     return float(p1), float(p2)
 
 

@@ -12,7 +12,8 @@ import numpy as np
 
 from quad_sim import plant, tracking
 
-#: ``control(state[B, 6], reference_sample[B]) -> (u1[B], u2[B])``
+#: ``control(state[B, 6], reference_sample[B]) -> (u1[B], u2[B])``; for a batch of one flight
+#: it is called with ``state[6]`` and a float sample (as the controller node calls it).
 ControlLaw = Callable[[np.ndarray, np.ndarray], tuple]
 
 
@@ -53,12 +54,29 @@ def simulate(reference: np.ndarray, control: ControlLaw, dt: float = plant.DT,
     steps = samples - 1
     if steps < 1:
         raise ValueError('reference needs at least two samples')
-    state = np.empty((batch, samples, plant.STATE_SIZE))
-    thrust = np.empty((batch, steps, 2))
-    acc = np.empty((batch, steps, 3))
-    state[:, 0] = plant.initial_state((batch,)) if x0 is None else x0
-    for k in range(steps):
-        u1, u2 = control(state[:, k], ref[:, k])
-        thrust[:, k, 0], thrust[:, k, 1] = u1, u2
-        state[:, k + 1], acc[:, k] = plant.step(state[:, k], u1, u2, dt, params)
-    return ClosedLoopResult(np.arange(samples) * dt, ref, state, thrust, acc, dt)
+    # time-major buffers (each step writes contiguous rows); returned as (batch, time) views
+    state = np.empty((samples, batch, plant.STATE_SIZE))
+    thrust = np.empty((steps, batch, 2))
+    acc = np.empty((steps, batch, 3))
+    state[0] = plant.initial_state((batch,)) if x0 is None else x0
+    ref_by_step = np.ascontiguousarray(ref.T)
+    if batch == 1:
+        # one flight: the single-state path (state (6,), float reference sample), as the nodes
+        # call the same functions; several times faster than 1-row arrays
+        samples_1 = ref_by_step[:, 0].tolist()
+        rows = state[:, 0]
+        for k in range(steps):
+            current = rows[k]
+            u1, u2 = control(current, samples_1[k])
+            rows[k + 1], acc[k] = plant.step(current, u1, u2, dt, params)
+            thrust[k, :, 0] = u1
+            thrust[k, :, 1] = u2
+    else:
+        for k in range(steps):
+            current = state[k]
+            u1, u2 = control(current, ref_by_step[k])
+            state[k + 1], acc[k] = plant.step(current, u1, u2, dt, params)
+            thrust[k, :, 0] = u1
+            thrust[k, :, 1] = u2
+    return ClosedLoopResult(np.arange(samples) * dt, ref, state.transpose(1, 0, 2),
+                            thrust.transpose(1, 0, 2), acc.transpose(1, 0, 2), dt)

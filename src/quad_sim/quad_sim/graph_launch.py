@@ -64,7 +64,7 @@ def reserve_domain() -> DomainReservation:
 
 
 def executable(package: str, name: str) -> str:
-    """Path of an installed executable, ``<prefix>/lib/<package>/<name>`` (as ros2 run finds it)."""
+    """Path of an installed executable, ``<prefix>/lib/<package>/<name>`` (as ros2 run)."""
     from ament_index_python.packages import get_package_prefix
     path = pathlib.Path(get_package_prefix(package)) / 'lib' / package / name
     if not path.exists():

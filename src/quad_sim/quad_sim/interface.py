@@ -29,7 +29,7 @@ import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from quad_sim import plant
+from quad_sim.flight import step_ns  # noqa: F401  (re-exported: the one rule for stamps)
 
 WORLD_FRAME = 'map'
 BODY_FRAME = 'base_link'
@@ -48,8 +48,9 @@ STOP_FLIGHT_SERVICE = '/sim/stop_flight'
 FLIGHT_START = 'flight_start'
 FLIGHT_END = 'flight_end'
 
-#: 1 kHz state and command: reliable, a small queue, nothing kept for late joiners.
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+#: 1 kHz state and command: reliable, nothing kept for late joiners. The queue holds a whole
+#: 1 s flight, so a recorder that lags behind the lockstep pace loses nothing.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 #: Latched data (reference, design metrics, controller status): the last one for late joiners.
@@ -76,47 +77,61 @@ def ns_from_time(stamp: Time) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def step_ns(k: int, dt: float = plant.DT) -> int:
-    """Simulation time of step k in integer nanoseconds (k*dt, rounded to the ns)."""
-    return int(round(k * dt * 1e9))
+def state_to_odometry(state: np.ndarray, stamp_ns: int, msg: Odometry | None = None) -> Odometry:
+    """Map the paper's state ``[x, y, q, xdot, ydot, qdot]`` to nav_msgs/Odometry.
 
-
-def state_to_odometry(state: np.ndarray, stamp_ns: int) -> Odometry:
-    """Map the paper's state ``[x, y, q, xdot, ydot, qdot]`` to nav_msgs/Odometry."""
-    x, y, q, xd, yd, qd = (float(v) for v in state)
-    msg = Odometry()
-    msg.header.stamp = time_from_ns(stamp_ns)
-    msg.header.frame_id = WORLD_FRAME
-    msg.child_frame_id = BODY_FRAME
-    msg.pose.pose.position.x = x
-    msg.pose.pose.position.z = y
-    pitch = -q
-    msg.pose.pose.orientation.y = math.sin(0.5 * pitch)
-    msg.pose.pose.orientation.w = math.cos(0.5 * pitch)
+    Pass ``msg`` to fill an existing message in place (the simulator reuses one per step).
+    """
+    x, y, q, xd, yd, qd = state.tolist() if isinstance(state, np.ndarray) else state
+    if msg is None:
+        msg = Odometry()
+        msg.header.frame_id = WORLD_FRAME
+        msg.child_frame_id = BODY_FRAME
+    ns = int(stamp_ns)
+    stamp = msg.header.stamp
+    stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    pose = msg.pose.pose
+    pose.position.x = float(x)
+    pose.position.z = float(y)
+    pitch = -float(q)
+    pose.orientation.y = math.sin(0.5 * pitch)
+    pose.orientation.w = math.cos(0.5 * pitch)
     c, s = math.cos(pitch), math.sin(pitch)
+    twist = msg.twist.twist
     # world velocity (xd, 0, yd) in the body frame: R_y(pitch)^T v
-    msg.twist.twist.linear.x = c * xd - s * yd
-    msg.twist.twist.linear.z = s * xd + c * yd
-    msg.twist.twist.angular.y = -qd
+    twist.linear.x = c * xd - s * yd
+    twist.linear.z = s * xd + c * yd
+    twist.angular.y = -float(qd)
     return msg
 
 
 def odometry_to_state(msg: Odometry) -> np.ndarray:
     """Inverse of :func:`state_to_odometry`."""
-    o = msg.pose.pose.orientation
+    pose = msg.pose.pose
+    o = pose.orientation
+    position = pose.position
+    twist = msg.twist.twist
+    linear = twist.linear
     pitch = 2.0 * math.atan2(o.y, o.w)
     c, s = math.cos(pitch), math.sin(pitch)
-    bx, bz = msg.twist.twist.linear.x, msg.twist.twist.linear.z
-    return np.array([msg.pose.pose.position.x, msg.pose.pose.position.z, -pitch,
-                     c * bx + s * bz, -s * bx + c * bz, -msg.twist.twist.angular.y])
+    bx, bz = linear.x, linear.z
+    return np.array([position.x, position.z, -pitch,
+                     c * bx + s * bz, -s * bx + c * bz, -twist.angular.y])
 
 
-def thrust_to_joint_state(u1: float, u2: float, stamp_ns: int) -> JointState:
-    """Rotor thrusts (u1 left, u2 right) [N] as sensor_msgs/JointState efforts."""
-    msg = JointState()
-    msg.header.stamp = time_from_ns(stamp_ns)
-    msg.header.frame_id = BODY_FRAME
-    msg.name = list(ROTOR_JOINTS)
+def thrust_to_joint_state(u1: float, u2: float, stamp_ns: int,
+                          msg: JointState | None = None) -> JointState:
+    """Rotor thrusts (u1 left, u2 right) [N] as sensor_msgs/JointState efforts.
+
+    Pass ``msg`` (made by this function) to refill it in place (the controller reuses one).
+    """
+    if msg is None:
+        msg = JointState()
+        msg.header.frame_id = BODY_FRAME
+        msg.name = list(ROTOR_JOINTS)
+    ns = int(stamp_ns)
+    stamp = msg.header.stamp
+    stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
     msg.effort = [float(u1), float(u2)]
     return msg
 
@@ -135,7 +150,7 @@ def reference_to_path(t: np.ndarray, z: np.ndarray) -> Path:
     msg.header.frame_id = WORLD_FRAME
     msg.header.stamp = time_from_ns(0)
     poses = []
-    for ti, zi in zip(np.asarray(t, dtype=float), np.asarray(z, dtype=float)):
+    for ti, zi in zip(np.asarray(t, dtype=float), np.asarray(z, dtype=float), strict=True):
         pose = PoseStamped()
         pose.header.frame_id = WORLD_FRAME
         pose.header.stamp = time_from_ns(int(round(ti * 1e9)))

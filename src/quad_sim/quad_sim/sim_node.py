@@ -1,0 +1,259 @@
+"""Simulator node ``sim``: the planar quadrotor of Eqs. (7)-(9) on the graph at 1 kHz.
+
+Publishes the state (nav_msgs/Odometry, mapping in :mod:`quad_sim.interface`) and /clock at
+every step, subscribes the rotor thrusts (sensor_msgs/JointState). Flights are started and
+aborted with std_srvs/Trigger services and announced with FLIGHT_START / FLIGHT_END markers.
+The stepping rules (lockstep, realtime) live in :mod:`quad_sim.flight`.
+"""
+import gc
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from quad_sim import flight as flight_core
+from quad_sim import interface, plant
+
+#: Wall-clock period of the lockstep watchdog that enforces command_timeout [s].
+WATCHDOG_PERIOD = 0.05
+#: Lockstep: wall seconds after which an unanswered state t_0 is published again [s].
+RESEND_AFTER = 0.25
+
+
+def _range(low: float, high: float) -> list[FloatingPointRange]:
+    return [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+
+
+class SimNode(Node):
+    """Simulator node: plant core stepped in lockstep with the controller or in real time."""
+
+    def __init__(self) -> None:
+        super().__init__('sim')
+        self.declare_parameter('mode', 'lockstep', ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING,
+            description="'lockstep': step k+1 only after the command stamped t_k arrived "
+                        "(deterministic, as fast as DDS allows); 'realtime': 1 kHz wall-clock "
+                        'loop holding the last command'))
+        self.declare_parameter('dt', plant.DT, ParameterDescriptor(
+            description='zero-order-hold step length [s] (the controller period)',
+            floating_point_range=_range(1e-5, 0.1)))
+        self.declare_parameter('flight_duration', 1.0, ParameterDescriptor(
+            description='simulated duration of one flight [s]; round(duration/dt) steps',
+            floating_point_range=_range(1e-3, 3600.0)))
+        self.declare_parameter('command_timeout', 2.0, ParameterDescriptor(
+            description='lockstep: wall seconds a step may wait for its command before the '
+                        "flight ends with status 'timeout'",
+            floating_point_range=_range(1e-3, 600.0)))
+        self.declare_parameter('mass', plant.MASS, ParameterDescriptor(
+            description='vehicle mass M [kg], Eqs. (7)-(9)',
+            floating_point_range=_range(1e-3, 1e3)))
+        self.declare_parameter('arm', plant.ARM, ParameterDescriptor(
+            description='rotor arm d [m]; M*d is the rotational inertia of Eq. (9)',
+            floating_point_range=_range(1e-4, 10.0)))
+        self.declare_parameter('gravity', plant.GRAVITY, ParameterDescriptor(
+            description='gravity g [m/s^2], Eq. (8)', floating_point_range=_range(1e-3, 100.0)))
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self._config = self._read_config({})
+
+        self._state_pub = self.create_publisher(Odometry, interface.STATE_TOPIC,
+                                                interface.STREAM_QOS)
+        self._clock_pub = self.create_publisher(ClockMsg, interface.CLOCK_TOPIC,
+                                                interface.CLOCK_QOS)
+        self._events_pub = self.create_publisher(DiagnosticStatus, interface.FLIGHT_EVENTS_TOPIC,
+                                                 interface.EVENTS_QOS)
+        self.create_subscription(JointState, interface.THRUST_TOPIC, self._on_thrust,
+                                 interface.STREAM_QOS)
+        self.create_service(Trigger, interface.START_FLIGHT_SERVICE, self._on_start)
+        self.create_service(Trigger, interface.STOP_FLIGHT_SERVICE, self._on_stop)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._watchdog = self.create_timer(WATCHDOG_PERIOD, self._on_watchdog, clock=steady)
+        self._ticker = self.create_timer(self._config.dt, self._on_tick, clock=steady,
+                                         autostart=False)
+        self._odom = interface.state_to_odometry(plant.initial_state(), 0)
+        self._clock_msg = ClockMsg()
+        self._flight: flight_core.Flight | None = None
+        self._flight_count = 0
+        self._wall_start = 0.0
+        self._last_step_wall = 0.0
+        self._last_publish_wall = 0.0
+        self._resent = 0
+        self.get_logger().info('sim ready (mode %s, dt %g s, %d steps per flight)'
+                               % (self._config.mode, self._config.dt, self._config.steps))
+
+    # -- parameters ---------------------------------------------------------------------------
+    def _read_config(self, override: dict) -> flight_core.FlightConfig:
+        def value(name):
+            return override[name] if name in override else self.get_parameter(name).value
+        params = plant.PlantParams(mass=value('mass'), arm=value('arm'), gravity=value('gravity'))
+        return flight_core.FlightConfig(mode=value('mode'), dt=value('dt'),
+                                        duration=value('flight_duration'), params=params)
+
+    def _validate_parameters(self, parameters) -> SetParametersResult:
+        if self._flight is not None and self._flight.running:
+            return SetParametersResult(successful=False,
+                                       reason='a flight is running: stop it before changing '
+                                              'parameters')
+        try:
+            self._read_config({p.name: p.value for p in parameters})
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters) -> None:
+        # after rclpy accepted the set (ranges included): the next flight uses it
+        self._config = self._read_config({})
+
+    # -- flights ------------------------------------------------------------------------------
+    def _publish_state(self) -> None:
+        self._last_publish_wall = time.monotonic()
+        fl = self._flight
+        stamp = fl.stamp_ns
+        self._state_pub.publish(interface.state_to_odometry(fl.state, stamp, self._odom))
+        clk = self._clock_msg.clock
+        clk.sec, clk.nanosec = stamp // 1_000_000_000, stamp % 1_000_000_000
+        self._clock_pub.publish(self._clock_msg)
+
+    def _on_start(self, request, response):
+        if self._flight is not None and self._flight.running:
+            response.success = False
+            response.message = (f'flight {self._flight.flight_id} is running; call '
+                                f'{interface.STOP_FLIGHT_SERVICE} first')
+            return response
+        self._flight_count += 1
+        config = self._config
+        fl = flight_core.Flight(self._flight_count, config)
+        self._flight = fl
+        self._events_pub.publish(interface.status_message(interface.FLIGHT_START, {
+            'flight_id': fl.flight_id, 'mode': config.mode, 'steps': fl.steps,
+            'dt': float(config.dt), 'duration': float(config.duration),
+            'state_subscribers': self._state_pub.get_subscription_count()}))
+        self._wall_start = self._last_step_wall = time.monotonic()
+        self._resent = 0
+        self._publish_state()
+        if config.mode == flight_core.REALTIME:
+            fl.start_tick(time.monotonic())
+            if self._ticker.timer_period_ns != int(round(config.dt * 1e9)):
+                self._ticker.timer_period_ns = int(round(config.dt * 1e9))
+            self._ticker.reset()
+        response.success = True
+        response.message = f'flight_id={fl.flight_id}'
+        return response
+
+    def _on_stop(self, request, response):
+        fl = self._flight
+        if fl is None or not fl.running:
+            response.success = False
+            response.message = 'no flight is running'
+            return response
+        fl.end('stopped')
+        self._finish()
+        response.success = True
+        response.message = f'flight_id={fl.flight_id} stopped at step {fl.k}'
+        return response
+
+    def _finish(self) -> None:
+        fl = self._flight
+        self._ticker.cancel()
+        values = fl.summary(time.monotonic() - self._wall_start)
+        values['resent_initial_states'] = self._resent
+        level = DiagnosticStatus.OK if fl.status == 'ok' else DiagnosticStatus.ERROR
+        self._events_pub.publish(interface.status_message(
+            interface.FLIGHT_END, values, message=fl.status, level=level))
+        text = ('flight %d ended: %s after %d steps (%d commands used, %d stale, %d rejected, '
+                '%d ignored)' % (fl.flight_id, fl.status, fl.k, fl.commands_used,
+                                 fl.stale_commands, fl.rejected_commands, fl.ignored_commands))
+        # (rclpy refuses one call site logging at two severities: two call sites)
+        if fl.status == 'ok':
+            self.get_logger().info(text)
+        else:
+            self.get_logger().error(text)
+
+    def _on_thrust(self, msg: JointState) -> None:
+        fl = self._flight
+        if fl is None:
+            return
+        try:
+            u1, u2 = interface.joint_state_to_thrust(msg)
+        except ValueError as exc:
+            if fl.running:
+                fl.rejected_commands += 1
+            self.get_logger().error(f'malformed thrust command rejected: {exc}')
+            return
+        stamp = msg.header.stamp
+        outcome = fl.command(stamp.sec * 1_000_000_000 + stamp.nanosec, u1, u2)
+        if outcome is flight_core.STEPPED:
+            self._last_step_wall = time.monotonic()
+            self._publish_state()
+            if not fl.running:
+                self._finish()
+        elif outcome is flight_core.REJECTED:
+            self.get_logger().error(
+                f'thrust command with non-finite values rejected (u1={u1!r}, u2={u2!r}, '
+                f'stamp {stamp.sec}.{stamp.nanosec:09d}): never integrated')
+
+    def _on_tick(self) -> None:
+        fl = self._flight
+        if fl is None or not fl.running:
+            self._ticker.cancel()
+            return
+        fl.tick(time.monotonic())
+        self._publish_state()
+        if not fl.running:
+            self._finish()
+
+    def _on_watchdog(self) -> None:
+        fl = self._flight
+        if fl is None or not fl.running or fl.config.mode != flight_core.LOCKSTEP:
+            return
+        now = time.monotonic()
+        waited = now - self._last_step_wall
+        if fl.k == 0 and now - self._last_publish_wall > RESEND_AFTER:
+            # the state t_0 may have gone out before the controller's subscription was matched
+            # (discovery race right after start-up): send it again; once a step was taken the
+            # reliable stream is matched and nothing is resent
+            self._resent += 1
+            self._publish_state()
+        if waited > self.get_parameter('command_timeout').value:
+            self.get_logger().error(
+                f'flight {fl.flight_id}: no command for step {fl.k} within {waited:.3f} s '
+                '(command_timeout): ending the flight')
+            fl.end('timeout')
+            self._finish()
+
+
+def main(args=None) -> None:
+    """Run the simulator node until Ctrl-C or SIGTERM."""
+    rclpy.init(args=args)
+    node = SimNode()
+    executor = EventsExecutor()
+    executor.add_node(node)
+    gc.collect()
+    gc.freeze()
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
