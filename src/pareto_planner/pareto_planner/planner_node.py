@@ -1,0 +1,175 @@
+"""Node ``planner``: designs the reference (Eq. 23) and publishes it as a latched Path.
+
+Publishes ``interface.REFERENCE_TOPIC`` (nav_msgs/Path, pose stamps = sample times on the
+simulation clock, altitude in z) and ``interface.DESIGN_METRICS_TOPIC``
+(diagnostic_msgs/DiagnosticStatus with named values), both with ``interface.LATCHED_QOS``.
+Re-plans once after every accepted parameter change; a failed solve publishes metrics with
+level ERROR and no Path.
+"""
+import gc
+import sys
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from nav_msgs.msg import Path
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+import rclpy
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from pareto_planner.estimators import ESTIMATORS
+from pareto_planner.planning import DESIGN_KINDS, MAX_KNOTS, Planner, PlanSettings
+from quad_sim import interface
+
+#: parameter name -> PlanSettings field
+_FIELDS = {'mu': 'mu', 'poles': 'poles', 'lambda': 'lam', 'estimator': 'estimator',
+           'knots': 'knots', 'horizon': 'horizon', 'target': 'target',
+           'sample_rate': 'sample_rate', 'design': 'design', 'error_weight': 'error_weight'}
+
+
+def _float_range(low: float, high: float) -> list:
+    return [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+
+
+class PlannerNode(Node):
+    """Plans the reference from its parameters and publishes it with its design metrics."""
+
+    def __init__(self) -> None:
+        super().__init__('planner')
+        d = PlanSettings()
+        self._declare('mu', d.mu, 'weight mu of the dynamic state error in Eq. (23), >= 0',
+                      floating_point_range=_float_range(0.0, 1e12))
+        self._declare('poles', [float(p) for p in d.poles],
+                      'closed-loop eigenvalue pair [p1, p2] of the altitude loop, real, < 0')
+        self._declare('lambda', d.lam, 'equivalent first-order eigenvalue of Eq. (28); '
+                      '0.0 = the slower pole, else negative',
+                      floating_point_range=_float_range(-1e6, 0.0))
+        self._declare('estimator', d.estimator,
+                      f'dynamic state error estimator: {" | ".join(ESTIMATORS)}')
+        self._declare('knots', d.knots, 'number of collocation segments N (N+1 knots)',
+                      integer_range=[IntegerRange(from_value=2, to_value=MAX_KNOTS, step=1)])
+        self._declare('horizon', d.horizon, 'horizon T [s], > 0',
+                      floating_point_range=_float_range(1e-3, 1e3))
+        self._declare('target', d.target, 'final altitude y(T) [m], within the bounds [0, 5]',
+                      floating_point_range=_float_range(0.0, 5.0))
+        self._declare('sample_rate', d.sample_rate, 'reference sample rate [Hz] of the Path',
+                      floating_point_range=_float_range(1.0, 1e5))
+        self._declare('frame_id', interface.WORLD_FRAME, 'frame of the published Path')
+        self._declare('design', d.design,
+                      f'which reference to design: {" | ".join(DESIGN_KINDS)}')
+        self._declare('error_weight', d.error_weight, 'weight of the actual error in the '
+                      'closed_loop_optimal design, >= 0',
+                      floating_point_range=_float_range(0.0, 1e12))
+        self._settings = self._settings_with({})   # ValueError on bad start-up values
+        self._frame_id = self.get_parameter('frame_id').value
+        self._planner = Planner()
+        self._plan_id = 0
+        self._dirty = True
+        self._path_pub = self.create_publisher(Path, interface.REFERENCE_TOPIC,
+                                               interface.LATCHED_QOS)
+        self._metrics_pub = self.create_publisher(DiagnosticStatus,
+                                                  interface.DESIGN_METRICS_TOPIC,
+                                                  interface.LATCHED_QOS)
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._accepted)
+        self._timer = self.create_timer(0.02, self._replan_if_needed)
+
+    def _declare(self, name: str, default, description: str, **ranges) -> None:
+        self.declare_parameter(name, default,
+                               ParameterDescriptor(description=description, **ranges))
+
+    def _settings_with(self, changes: dict) -> PlanSettings:
+        values = {f: self.get_parameter(p).value for p, f in _FIELDS.items()}
+        values.update(changes)
+        values['poles'] = tuple(values['poles'])
+        return PlanSettings(**values)
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        changes = {_FIELDS[p.name]: p.value for p in params if p.name in _FIELDS}
+        for p in params:
+            if p.name == 'frame_id' and not str(p.value):
+                return SetParametersResult(successful=False, reason='frame_id must not be empty')
+        try:
+            self._settings_with(changes)
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=f'{params[0].name}: {exc}')
+        return SetParametersResult(successful=True)
+
+    def _accepted(self, params: list[Parameter]) -> None:
+        # Called once per parameter; the timer re-plans once for the whole request.
+        self._dirty = True
+
+    def _replan_if_needed(self) -> None:
+        if not self._dirty:
+            return
+        self._dirty = False
+        self._settings = self._settings_with({})
+        self._frame_id = self.get_parameter('frame_id').value
+        self._publish_plan()
+
+    def _publish_plan(self) -> None:
+        s = self._settings
+        self._plan_id += 1
+        values = {'plan_id': self._plan_id, 'design': s.design, 'estimator': s.estimator,
+                  'lambda': s.problem.lam, 'p1': s.poles[0], 'p2': s.poles[1],
+                  'knots': s.knots, 'horizon': s.problem.horizon, 'target': s.problem.target,
+                  'sample_rate': s.sample_rate}
+        try:
+            plan = self._planner.plan(s)
+        except (RuntimeError, ValueError, ArithmeticError) as exc:
+            values.update(mu=s.mu, J_design='nan', E_design='nan', status='failed',
+                          solver_path='none', reference_digest='')
+            self._metrics_pub.publish(interface.status_message(
+                'design_metrics', values, message=f'design failed: {exc}',
+                level=DiagnosticStatus.ERROR))
+            self.get_logger().error(f'plan {self._plan_id} failed: {exc}')
+            return
+        path = interface.reference_to_path(plan.t, plan.z)
+        path.header.frame_id = self._frame_id
+        for pose in path.poses:
+            pose.header.frame_id = self._frame_id
+        design = plan.design
+        values.update(mu=design.mu, J_design=design.J, E_design=design.E,
+                      status=design.status, solver_path=design.solver_path,
+                      reference_digest=interface.path_digest(path))
+        self._metrics_pub.publish(interface.status_message('design_metrics', values,
+                                                           message='design ok'))
+        self._path_pub.publish(path)
+        self.get_logger().info(
+            f'plan {self._plan_id}: {s.design} mu={design.mu} J={design.J:.6g} '
+            f'E={design.E:.6g} {design.status} via {design.solver_path}, '
+            f'{len(path.poses)} samples, digest {values["reference_digest"]}')
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the planner until Ctrl-C / SIGTERM."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = PlannerNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        gc.freeze()
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
+        print(f'planner: invalid parameters: {exc}', file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

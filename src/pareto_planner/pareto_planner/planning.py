@@ -1,0 +1,117 @@
+"""One plan from user settings: validation, the design (Eq. 23 or closed-loop optimal), samples.
+
+Shared by the planner node and the ``plan`` CLI, so both refuse the same bad inputs with the
+same reasons. Pure: no rclpy.
+"""
+from dataclasses import dataclass, field, replace
+import math
+
+from altitude_lqr.gains import validate_poles
+import numpy as np
+
+from pareto_planner.closed_loop_optimal import closed_loop_optimal
+from pareto_planner.collocation import Design, DesignProblem, TrajectoryDesigner
+from pareto_planner.estimators import ESTIMATORS
+from pareto_planner.reference import reference_samples, sample_times
+
+DESIGN_KINDS = ('weighted_sum', 'closed_loop_optimal')
+#: Largest N accepted from users: the dense QP data grow as N^2 (N = 960 builds in ~20 s).
+MAX_KNOTS = 1000
+
+
+def _real(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f'{name} must be a real number, got {value!r}')
+    if not math.isfinite(value):
+        raise ValueError(f'{name} must be finite, got {value!r}')
+    return float(value)
+
+
+@dataclass(frozen=True)
+class PlanSettings:
+    """Everything a plan depends on (the planner node's parameters)."""
+
+    mu: float = 0.0
+    poles: tuple = (-20.0, -200.0)
+    lam: float = 0.0                # 0.0: the slower pole (experiment spec)
+    estimator: str = 'eq29'
+    knots: int = 60
+    horizon: float = 1.0
+    target: float = 5.0
+    sample_rate: float = 1000.0
+    design: str = 'weighted_sum'
+    error_weight: float = 0.0
+    problem: DesignProblem = field(init=False, repr=False, default=None)
+
+    def __post_init__(self) -> None:
+        mu = _real('mu', self.mu)
+        if mu < 0.0:
+            raise ValueError(f'mu must be >= 0, got {mu!r}')
+        poles = tuple(self.poles)
+        if len(poles) != 2:
+            raise ValueError(f'poles must be a pair [p1, p2], got {len(poles)} values')
+        poles = validate_poles(*poles)
+        lam = _real('lambda', self.lam)
+        if lam > 0.0:
+            raise ValueError(f'lambda must be negative (or 0.0 for the slower pole), got {lam!r}')
+        if self.design not in DESIGN_KINDS:
+            raise ValueError(f'unknown design {self.design!r}; choose one of '
+                             f'{", ".join(DESIGN_KINDS)}')
+        if self.estimator not in ESTIMATORS:
+            raise ValueError(f'unknown estimator {self.estimator!r}; choose one of '
+                             f'{", ".join(ESTIMATORS)}')
+        weight = _real('error_weight', self.error_weight)
+        if weight < 0.0:
+            raise ValueError(f'error_weight must be >= 0, got {weight!r}')
+        rate = _real('sample_rate', self.sample_rate)
+        if isinstance(self.knots, (int, np.integer)) and self.knots > MAX_KNOTS:
+            raise ValueError(f'knots must be <= {MAX_KNOTS}, got {self.knots!r}')
+        problem = DesignProblem(knots=self.knots, horizon=self.horizon, target=self.target,
+                                lam=lam if lam != 0.0 else max(poles),
+                                estimator=self.estimator)
+        sample_times(problem.horizon, rate)
+        for name, value in (('mu', mu), ('poles', poles), ('lam', lam),
+                            ('error_weight', weight), ('sample_rate', rate),
+                            ('problem', problem)):
+            object.__setattr__(self, name, value)
+
+    def with_changes(self, **changes) -> 'PlanSettings':
+        """A validated copy with some settings changed (ValueError names a bad one)."""
+        return replace(self, **changes)
+
+
+@dataclass
+class Plan:
+    """A design and its reference samples at the sample rate."""
+
+    settings: PlanSettings
+    design: Design
+    t: np.ndarray
+    z: np.ndarray
+
+
+class Planner:
+    """Makes plans; keeps the designer (the CasADi formulation) while the problem is unchanged."""
+
+    def __init__(self) -> None:
+        self._key = None
+        self._designer: TrajectoryDesigner | None = None
+
+    def designer(self, problem: DesignProblem) -> TrajectoryDesigner:
+        """The designer of ``problem`` (rebuilt only when the problem changes)."""
+        key = (problem.knots, problem.horizon, problem.target, problem.lam, problem.estimator)
+        if key != self._key:
+            self._designer = TrajectoryDesigner(problem)
+            self._key = key
+        return self._designer
+
+    def plan(self, settings: PlanSettings) -> Plan:
+        """Design for ``settings``; raises DesignInfeasible (or ValueError) on failure."""
+        designer = self.designer(settings.problem)
+        if settings.design == 'closed_loop_optimal':
+            design = closed_loop_optimal(settings.problem, settings.poles,
+                                         settings.error_weight, settings.sample_rate, designer)
+        else:
+            design = designer.solve(settings.mu)
+        t, z = reference_samples(design, settings.sample_rate)
+        return Plan(settings, design, t, z)

@@ -1,0 +1,49 @@
+"""The reference handed to the controller: the design evaluated consistently with Eq. (27).
+
+Trapezoidal collocation makes the velocity linear between knots, so the position is quadratic
+between knots: on [t_k, t_k+1] with tau = t - t_k,
+``y(t) = y_k + v_k tau + (v_k+1 - v_k) tau^2 / (2h)``, which reproduces y_k+1 by Eq. (27).
+The samples are linear in the knot variables z = [y; v; a]: ``samples = S @ z``.
+"""
+import math
+
+import numpy as np
+
+from pareto_planner.collocation import Design, DesignProblem
+
+
+def sample_times(horizon: float, rate_hz: float) -> np.ndarray:
+    """Sample times t_k = k*(1/rate), k = 0..K with K = floor(T*rate) (T included if on grid)."""
+    if not (math.isfinite(rate_hz) and rate_hz > 0.0):
+        raise ValueError(f'sample rate must be finite and > 0, got {rate_hz!r}')
+    count = int(math.floor(horizon * rate_hz + 1e-9))
+    if count < 1:
+        raise ValueError(f'sample rate {rate_hz!r} Hz gives fewer than two samples over '
+                         f'T = {horizon!r} s')
+    return np.arange(count + 1) * (1.0 / rate_hz)
+
+
+def sample_matrix(problem: DesignProblem, rate_hz: float = 1000.0
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Return sample times t and the matrix S with ``reference(t) = S @ [y; v; a]``."""
+    t = sample_times(problem.horizon, rate_hz)
+    n, h = problem.knots, problem.step
+    n1 = n + 1
+    # segment of each sample; a sample on a knot (to round-off) takes the knot value itself
+    seg = np.clip(np.floor(t / h + 1e-9).astype(int), 0, n)
+    tau = np.maximum(t - seg * h, 0.0)
+    tau[seg == n] = 0.0
+    rows = np.arange(t.size)
+    s = np.zeros((t.size, 3 * n1))
+    quad = tau * tau / (2.0 * h)
+    s[rows, seg] = 1.0
+    s[rows, n1 + seg] = tau - quad
+    inner = seg < n
+    s[rows[inner], n1 + seg[inner] + 1] = quad[inner]
+    return t, s
+
+
+def reference_samples(design: Design, rate_hz: float = 1000.0) -> tuple[np.ndarray, np.ndarray]:
+    """The design's altitude at t = 0, 1/rate, ..., T (1001 samples at 1 kHz for T = 1 s)."""
+    t, s = sample_matrix(design.problem, rate_hz)
+    return t, s @ design.z
