@@ -19,11 +19,14 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>mcap</exec_depend>
   <exec_depend>mcap_ros2</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>quad_sim</exec_depend>
   <exec_depend>altitude_lqr</exec_depend>
   <exec_depend>pareto_planner</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-rosbags</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -27,6 +27,8 @@ class FlightRecord:
     thrust: np.ndarray           # (K, 2) u1, u2 applied over each step
     end_status: str = 'ok'       # the flight_end marker's status
     problems: list[str] = field(default_factory=list)
+    #: Parsed values of the flight's markers: {'start': {...}, 'end': {...}} (added by H3).
+    markers: dict = field(default_factory=dict)
 
     @property
     def mu(self) -> float | None:

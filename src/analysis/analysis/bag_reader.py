@@ -1,0 +1,358 @@
+"""Read MCAP bags back into flights (:class:`analysis.flight_record.FlightRecord`).
+
+The reader streams each MCAP file front to back (``mcap.stream_reader.StreamReader``, no
+seeking, no summary needed), so a truncated bag still yields every complete chunk. Messages
+are deserialised with ``rclpy.serialization.deserialize_message`` (C, fast) into the class
+named by the channel's schema (``pkg/msg/Type``).
+
+A flight is what the simulator flew between its ``flight_start`` and ``flight_end`` markers
+(matched by ``flight_id``). Each topic keeps its publisher's order, but the order *across*
+topics depends on the receiver, so states and thrusts are grouped per topic into runs (a run
+restarts at stamp 0, as every flight does) and a run belongs to the flight whose markers frame
+its receive times. The design metrics, controller status and reference are the latest ones
+received before the flight_start. Problems are collected, never raised: a damaged bag yields
+what is intact plus a list of one-line problems that name the file.
+"""
+import bisect
+from dataclasses import dataclass, field
+import os
+import pathlib
+from typing import Iterator
+
+from mcap.exceptions import InvalidMagic, McapError
+from mcap.records import Channel, DataEnd, Footer, Message, Schema
+from mcap.stream_reader import StreamReader
+import numpy as np
+from rclpy.serialization import deserialize_message
+import yaml
+
+from analysis import message_types
+from analysis.flight_record import FlightRecord
+from quad_sim import interface
+
+#: Topics read_bag deserialises to build flights (the others are only counted).
+_FLIGHT_TOPICS = frozenset(message_types.STUDY_TOPICS) - {interface.CLOCK_TOPIC}
+#: Receive-time slack around a flight's markers when matching runs to flights [ns].
+MATCH_SLACK_NS = 200_000_000
+
+
+@dataclass
+class BagContents:
+    """What :func:`read_bag` found in a bag."""
+
+    path: str
+    flights: list[FlightRecord]
+    topic_counts: dict[str, int]
+    problems: list[str] = field(default_factory=list)
+    truncated: bool = False
+
+
+@dataclass
+class RawMessage:
+    """One serialized message as stored: topic, schema name, CDR bytes, times [ns]."""
+
+    topic: str
+    type_name: str
+    data: bytes
+    log_time: int
+    publish_time: int
+
+
+@dataclass
+class _Scan:
+    """Channels and messages of one MCAP file, and what went wrong reading it."""
+
+    channels: dict[str, dict] = field(default_factory=dict)
+    messages: list[RawMessage] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+    truncated: bool = False
+
+
+def mcap_files(path: str | os.PathLike) -> list[pathlib.Path]:
+    """The MCAP files of a bag: the file itself, or a rosbag2 directory's files in order."""
+    path = pathlib.Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f'{path}: no such bag')
+    if path.is_file():
+        return [path]
+    meta = path / 'metadata.yaml'
+    if meta.exists():
+        try:
+            info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
+            files = [path / name for name in info['relative_file_paths']]
+            if files and all(f.exists() for f in files):
+                return files
+        except (yaml.YAMLError, KeyError, TypeError):
+            pass
+    return sorted(path.glob('*.mcap'))
+
+
+def _scan_file(path: pathlib.Path, topics: set[str] | None, scan: _Scan) -> None:
+    """Stream one MCAP file into ``scan``; stop at the first damaged record."""
+    schemas: dict[int, str] = {}
+    channel_ids: dict[int, str] = {}
+    seen_end = False
+    try:
+        with open(path, 'rb') as stream:
+            for record in StreamReader(stream, skip_magic=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel):
+                    channel_ids[record.id] = record.topic
+                    if record.topic not in scan.channels:
+                        scan.channels[record.topic] = {
+                            'type': schemas.get(record.schema_id, ''),
+                            'encoding': record.message_encoding,
+                            'metadata': dict(record.metadata)}
+                elif isinstance(record, Message):
+                    topic = channel_ids.get(record.channel_id)
+                    if topic is None or (topics is not None and topic not in topics):
+                        continue
+                    scan.messages.append(RawMessage(
+                        topic, scan.channels[topic]['type'], record.data, record.log_time,
+                        record.publish_time))
+                elif isinstance(record, (DataEnd, Footer)):
+                    seen_end = True
+    except InvalidMagic:
+        scan.problems.append(f'{path}: not an MCAP file (no MCAP magic at its start)')
+        return
+    except (McapError, EOFError, OSError, ValueError, KeyError, IndexError) as exc:
+        scan.truncated = True
+        scan.problems.append(f'{path}: truncated or damaged after {len(scan.messages)} '
+                             f'messages ({type(exc).__name__}: {exc}); read what is intact')
+        return
+    if not seen_end:
+        scan.truncated = True
+        scan.problems.append(f'{path}: truncated (no data end / footer); read what is intact')
+
+
+def scan_bag(path: str | os.PathLike, topics=None) -> _Scan:
+    """Channels and raw messages of every MCAP file of a bag, in file order."""
+    files = mcap_files(path)
+    scan = _Scan()
+    if not files:
+        scan.problems.append(f'{path}: no .mcap file in the bag directory')
+    wanted = None if topics is None else set(topics)
+    for file in files:
+        _scan_file(file, wanted, scan)
+    return scan
+
+
+def iter_raw(path: str | os.PathLike, topics=None) -> Iterator[RawMessage]:
+    """Yield the bag's serialized messages in file order (see :func:`scan_bag`)."""
+    yield from scan_bag(path, topics).messages
+
+
+def iter_messages(path: str | os.PathLike, topics=None) -> Iterator[tuple[str, object, int]]:
+    """Yield ``(topic, message, log_time_ns)`` deserialised, in file order."""
+    for raw in iter_raw(path, topics):
+        yield raw.topic, deserialize_message(raw.data, message_types.message_class(
+            raw.type_name)), raw.log_time
+
+
+def _parse_value(text: str):
+    for convert in (int, float):
+        try:
+            return convert(text)
+        except ValueError:
+            pass
+    return text
+
+
+def parse_key_values(msg) -> dict:
+    """DiagnosticStatus values with ints parsed by int(), floats by float(), strings kept."""
+    return {key: _parse_value(value) for key, value in interface.key_values(msg).items()}
+
+
+def _latest_before(items: list[tuple[int, object]], t_ns: int):
+    """The last item of ``(log_time, value)`` (sorted) received at or before ``t_ns``."""
+    times = [t for t, _ in items]
+    i = bisect.bisect_right(times, t_ns)
+    return items[i - 1][1] if i else None
+
+
+def _runs(stamped: list[tuple[int, int, object]]) -> list[list[tuple[int, int, object]]]:
+    """Split ``(log_time, stamp_ns, value)`` (topic order) into runs restarting at stamp 0."""
+    runs: list[list] = []
+    for item in stamped:
+        if not runs or item[1] == 0 or item[1] <= runs[-1][-1][1]:
+            runs.append([])
+        runs[-1].append(item)
+    return runs
+
+
+@dataclass
+class _Marker:
+    log_time: int
+    values: dict
+
+
+def _assign(runs: list[list], windows: list[tuple[int, int]]) -> list[list]:
+    """Give every run to the flight whose window [start - slack, end + slack] holds it."""
+    assigned: list[list] = [[] for _ in windows]
+    for run in runs:
+        first, last = run[0][0], run[-1][0]
+        best, best_overlap = None, -1
+        for i, (lo, hi) in enumerate(windows):
+            overlap = min(last, hi) - max(first, lo)
+            if first >= lo - MATCH_SLACK_NS and overlap > best_overlap:
+                best, best_overlap = i, overlap
+        if best is not None and first <= windows[best][1] + MATCH_SLACK_NS:
+            assigned[best].extend(run)
+    return assigned
+
+
+def _flight_windows(starts: list[_Marker], ends: list[_Marker]) -> list[tuple[int, int]]:
+    """Receive-time window of each flight: its start marker to its end (or the next start)."""
+    windows = []
+    for i, start in enumerate(starts):
+        end = ends[i].log_time if ends[i] is not None else (
+            starts[i + 1].log_time - 1 if i + 1 < len(starts) else np.iinfo(np.int64).max)
+        windows.append((start.log_time, end))
+    return windows
+
+
+def _pair_runs(runs: list[list], starts: list[_Marker], ends: list, problems: list[str],
+               name: str, topic: str) -> list[list]:
+    """States or thrusts of each flight: in order when counts agree, else by receive time."""
+    if len(runs) == len(starts):
+        return runs
+    if runs:
+        problems.append(f'{name}: {len(runs)} {topic} runs for {len(starts)} flight_start '
+                        f'markers: matched by receive time')
+    windows = _flight_windows(starts, ends)
+    return _assign(runs, windows)
+
+
+def _build_flight(path: str, start: _Marker, end: _Marker | None, states: list, thrusts: list,
+                  context: dict, problems: list[str]) -> FlightRecord | None:
+    flight_id = start.values.get('flight_id')
+    label = f'{path}: flight {flight_id}'
+    if end is None:
+        problems.append(f'{label} has no flight_end marker: skipped')
+        return None
+    status = str(end.values.get('status', 'ok'))
+    if status != 'ok':
+        problems.append(f'{label} ended with status {status!r}: skipped')
+        return None
+    reference, design, poles = context['reference'], context['design'], context['poles']
+    if reference is None:
+        problems.append(f'{label} has no reference Path before its flight_start: skipped')
+        return None
+    if poles is None:
+        problems.append(f'{label} has no controller status (poles) before its flight_start: '
+                        f'skipped')
+        return None
+    if design is None:
+        problems.append(f'{label} has no design metrics before its flight_start: design empty')
+        design = {}
+    steps = end.values.get('steps', start.values.get('steps'))
+    if not isinstance(steps, int) or steps < 1:
+        problems.append(f'{label}: markers give no valid steps count ({steps!r}): skipped')
+        return None
+    states = sorted(states, key=lambda item: item[1])
+    thrusts = sorted(thrusts, key=lambda item: item[1])
+    if states and len(thrusts) == steps + 1 and thrusts[-1][1] == states[-1][1]:
+        thrusts = thrusts[:-1]   # the controller's reply to the final state: never applied
+    if len(states) != steps + 1 or len(thrusts) != steps:
+        problems.append(f'{label}: {len(states)} states and {len(thrusts)} thrusts for '
+                        f'{steps} steps (expected {steps + 1} and {steps}): skipped')
+        return None
+    t_ns = np.array([s[1] for s in states], dtype=np.int64)
+    thrust_t = np.array([u[1] for u in thrusts], dtype=np.int64)
+    if np.any(np.diff(t_ns) <= 0) or not np.array_equal(thrust_t, t_ns[:-1]):
+        problems.append(f'{label}: state stamps not increasing or thrust stamps differ from '
+                        f'the state stamps: skipped')
+        return None
+    try:
+        ref_t, ref_z = interface.path_to_reference(reference)
+        state = np.array([interface.odometry_to_state(s[2]) for s in states])
+        thrust = np.array([interface.joint_state_to_thrust(u[2]) for u in thrusts])
+    except ValueError as exc:
+        problems.append(f'{label}: {exc}: skipped')
+        return None
+    return FlightRecord(flight_id=int(flight_id), bag=path, design=dict(design),
+                        poles=(float(poles[0]), float(poles[1])), reference_t_ns=ref_t,
+                        reference_z=ref_z, t_ns=t_ns, state=state, thrust=thrust,
+                        end_status=status, markers={'start': dict(start.values),
+                                                    'end': dict(end.values)})
+
+
+def read_bag(path: str | os.PathLike) -> BagContents:
+    """Read every complete flight of a bag; never raises for a damaged bag.
+
+    Raises FileNotFoundError if ``path`` does not exist. Everything else that is wrong (not
+    MCAP, truncated, missing topics, markers without partner, inconsistent data) is a line in
+    ``problems`` naming the file, and the intact flights are still returned.
+    """
+    name = str(path)
+    scan = scan_bag(path)
+    problems = list(scan.problems)
+    contents = BagContents(path=name, flights=[], topic_counts={}, problems=problems,
+                           truncated=scan.truncated)
+    by_topic: dict[str, list[tuple[int, object]]] = {}
+    counts: dict[str, int] = {}
+    for raw in sorted(scan.messages, key=lambda m: m.log_time):
+        if raw.topic not in _FLIGHT_TOPICS:
+            counts[raw.topic] = counts.get(raw.topic, 0) + 1
+            continue   # e.g. /clock: counted, not needed for the flights
+        try:
+            msg = deserialize_message(raw.data, message_types.message_class(raw.type_name))
+        except Exception as exc:  # a damaged payload must not stop the read
+            problems.append(f'{name}: a {raw.topic} message does not deserialise as '
+                            f'{raw.type_name} ({exc}): dropped')
+            continue
+        by_topic.setdefault(raw.topic, []).append((raw.log_time, msg))
+        counts[raw.topic] = counts.get(raw.topic, 0) + 1
+    contents.topic_counts = counts
+    if not scan.messages and not scan.channels:
+        return contents
+    for topic in [t for t in message_types.STUDY_TOPICS if t in _FLIGHT_TOPICS]:
+        if not by_topic.get(topic):
+            problems.append(f'{name}: no messages on {topic}')
+
+    starts, ends_by_id = [], {}
+    for log_time, msg in by_topic.get(interface.FLIGHT_EVENTS_TOPIC, []):
+        marker = _Marker(log_time, parse_key_values(msg))
+        if msg.name == interface.FLIGHT_START:
+            starts.append(marker)
+        elif msg.name == interface.FLIGHT_END:
+            ends_by_id.setdefault(marker.values.get('flight_id'), []).append(marker)
+    ends = []
+    for i, start in enumerate(starts):
+        limit = starts[i + 1].log_time if i + 1 < len(starts) else None
+        candidates = [e for e in ends_by_id.get(start.values.get('flight_id'), [])
+                      if e.log_time >= start.log_time - MATCH_SLACK_NS
+                      and (limit is None or e.log_time <= limit + MATCH_SLACK_NS)]
+        ends.append(candidates[0] if candidates else None)
+    if not starts and (by_topic.get(interface.STATE_TOPIC) or by_topic.get(
+            interface.THRUST_TOPIC)):
+        problems.append(f'{name}: states or thrusts but no flight_start marker')
+
+    def stamped(topic):
+        return [(t, interface.ns_from_time(m.header.stamp), m) for t, m in
+                by_topic.get(topic, [])]
+
+    state_runs = _pair_runs(_runs(stamped(interface.STATE_TOPIC)), starts, ends, problems,
+                            name, interface.STATE_TOPIC)
+    thrust_runs = _pair_runs(_runs(stamped(interface.THRUST_TOPIC)), starts, ends, problems,
+                             name, interface.THRUST_TOPIC)
+    design_items = [(t, parse_key_values(m)) for t, m in
+                    by_topic.get(interface.DESIGN_METRICS_TOPIC, [])]
+    pole_items = []
+    for t, m in by_topic.get(interface.CONTROLLER_STATUS_TOPIC, []):
+        values = parse_key_values(m)
+        if isinstance(values.get('p1'), (int, float)) and isinstance(
+                values.get('p2'), (int, float)):
+            pole_items.append((t, (values['p1'], values['p2'])))
+    path_items = by_topic.get(interface.REFERENCE_TOPIC, [])
+    for i, start in enumerate(starts):
+        context = {'reference': _latest_before(path_items, start.log_time),
+                   'design': _latest_before(design_items, start.log_time),
+                   'poles': _latest_before(pole_items, start.log_time)}
+        flight = _build_flight(name, start, ends[i], state_runs[i] if i < len(state_runs)
+                               else [], thrust_runs[i] if i < len(thrust_runs) else [],
+                               context, problems)
+        if flight is not None:
+            contents.flights.append(flight)
+    return contents
