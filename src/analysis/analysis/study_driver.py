@@ -1,0 +1,266 @@
+"""Driver node of the live study: sets parameters, waits for the graph, flies, measures.
+
+The node talks to the graph only through its public interface (:mod:`quad_sim.interface`):
+it sets the controller's poles and the planner's lambda/poles/mu/design through the ROS
+parameter services (rcl_interfaces/srv/SetParameters), waits for the planner's new
+``design_metrics`` (new plan_id, status ok, the requested values) and for the controller's
+``controller_status`` to name the same reference digest, calls ``start_flight`` and collects
+the flight's states and thrusts until its ``flight_end``. The actual cost and error it hands
+back are computed by :func:`analysis.frontier.flight_metrics` on what it received, the same
+function the bag analysis uses. Spun by its own EventsExecutor, always with a timeout.
+"""
+from dataclasses import dataclass
+import re
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from nav_msgs.msg import Odometry, Path
+import numpy as np
+from rcl_interfaces.srv import SetParameters
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from analysis.flight_record import FlightRecord
+from analysis.frontier import FlightMetrics, flight_metrics
+from quad_sim import interface
+
+#: The recorder's latched status (values: messages, flight_end count, ...).
+RECORDER_STATUS_TOPIC = '/recorder/status'
+PLANNER = '/planner'
+CONTROLLER = '/controller'
+
+
+#: DiagnosticStatus values that are text even when they look like numbers.
+TEXT_KEYS = frozenset({'reference_digest', 'status', 'design', 'estimator', 'solver_path'})
+
+
+def parse_values(msg: DiagnosticStatus) -> dict:
+    """The values of a DiagnosticStatus, numbers parsed (lossless: written with repr)."""
+    out = {}
+    for key, text in interface.key_values(msg).items():
+        try:
+            out[key] = text if key in TEXT_KEYS else float(text)
+        except ValueError:
+            out[key] = text
+    return out
+
+
+@dataclass
+class Flown:
+    """One flight flown by the driver: the record it saw and its metrics."""
+
+    record: FlightRecord
+    metrics: FlightMetrics
+    end: dict
+
+
+class StudyDriver(Node):
+    """Sets the study's parameters over ROS, flies flights and measures them."""
+
+    def __init__(self, name: str = 'study_driver', timeout: float = 30.0,
+                 recorder: bool = False) -> None:
+        super().__init__(name)
+        self.timeout = float(timeout)
+        self.executor_ = EventsExecutor()
+        self.executor_.add_node(self)
+        self.metrics: dict | None = None
+        self.status: dict | None = None
+        self.path: Path | None = None
+        self._states: list[Odometry] = []
+        self._thrusts: list[JointState] = []
+        self._events: list[DiagnosticStatus] = []
+        #: latched messages received per topic (the recorder must have at least as many)
+        self.latched_counts = {interface.DESIGN_METRICS_TOPIC: 0, interface.REFERENCE_TOPIC: 0,
+                               interface.CONTROLLER_STATUS_TOPIC: 0}
+        self.recorder = recorder
+        self.recorder_status: dict | None = None
+        self._ends_before = 0           # flight_end markers seen before the recorder started
+        self._latched_before = {}       # latched messages seen before the recorder started
+        self.create_subscription(DiagnosticStatus, RECORDER_STATUS_TOPIC, self._on_recorder,
+                                 interface.LATCHED_QOS)
+        self.create_subscription(DiagnosticStatus, interface.DESIGN_METRICS_TOPIC,
+                                 self._on_metrics, interface.LATCHED_QOS)
+        self.create_subscription(DiagnosticStatus, interface.CONTROLLER_STATUS_TOPIC,
+                                 self._on_status, interface.LATCHED_QOS)
+        self.create_subscription(Path, interface.REFERENCE_TOPIC, self._on_path,
+                                 interface.LATCHED_QOS)
+        self.create_subscription(Odometry, interface.STATE_TOPIC, self._states.append,
+                                 interface.STREAM_QOS)
+        self.create_subscription(JointState, interface.THRUST_TOPIC, self._thrusts.append,
+                                 interface.STREAM_QOS)
+        self.create_subscription(DiagnosticStatus, interface.FLIGHT_EVENTS_TOPIC,
+                                 self._events.append, interface.EVENTS_QOS)
+        self._set = {node: self.create_client(SetParameters, f'{node}/set_parameters')
+                     for node in (PLANNER, CONTROLLER)}
+        self._start = self.create_client(Trigger, interface.START_FLIGHT_SERVICE)
+
+    # -- callbacks (no math: store what arrived) -------------------------------------------
+    def _on_metrics(self, msg: DiagnosticStatus) -> None:
+        self.metrics = parse_values(msg)
+        self.latched_counts[interface.DESIGN_METRICS_TOPIC] += 1
+
+    def _on_status(self, msg: DiagnosticStatus) -> None:
+        self.status = parse_values(msg)
+        self.latched_counts[interface.CONTROLLER_STATUS_TOPIC] += 1
+
+    def _on_path(self, msg: Path) -> None:
+        self.path = msg
+        self.latched_counts[interface.REFERENCE_TOPIC] += 1
+
+    def _on_recorder(self, msg: DiagnosticStatus) -> None:
+        self.recorder_status = parse_values(msg)
+
+    # -- helpers ----------------------------------------------------------------------------
+    def spin_until(self, predicate, what: str, timeout: float | None = None) -> None:
+        """Spin until ``predicate()`` holds; TimeoutError naming ``what`` otherwise."""
+        limit = self.timeout if timeout is None else timeout
+        deadline = time.monotonic() + limit
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'timed out after {limit:g} s waiting for {what}')
+            self.executor_.spin_once(timeout_sec=0.02)
+
+    def wait_for_graph(self) -> None:
+        """Wait for the parameter services, the sim's services and the 1 kHz topics."""
+        for node, client in self._set.items():
+            self.spin_until(client.service_is_ready, f'{node}/set_parameters')
+        self.spin_until(self._start.service_is_ready, interface.START_FLIGHT_SERVICE)
+        self.spin_until(lambda: (self.count_publishers(interface.THRUST_TOPIC) >= 1
+                                 and self.count_subscribers(interface.STATE_TOPIC) >= 2
+                                 and self.count_subscribers(interface.THRUST_TOPIC) >= 2),
+                        'the controller and sim on the state and thrust topics')
+        self.spin_until(lambda: self.metrics is not None and self.status is not None,
+                        'the latched design_metrics and controller_status')
+
+    def set_parameters(self, node: str, values: dict) -> None:
+        """Set parameters of ``node`` in one request; RuntimeError with the refusal reason."""
+        request = SetParameters.Request()
+        request.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+        future = self._set[node].call_async(request)
+        self.spin_until(future.done, f'{node}/set_parameters')
+        for name, result in zip(values, future.result().results, strict=True):
+            if not result.successful:
+                raise RuntimeError(f'{node} refused {name}={values[name]!r}: {result.reason}')
+
+    def configure(self, poles: tuple[float, float], mu: float = 0.0,
+                  design: str = 'weighted_sum', error_weight: float = 0.0) -> dict:
+        """Set controller and planner for one flight; return the design metrics in force.
+
+        Waits for design_metrics with a new plan_id, status ok and the requested values, and
+        for controller_status with the same poles and reference digest.
+        """
+        p1, p2 = float(poles[0]), float(poles[1])
+        ctrl = self.status or {}
+        if (ctrl.get('p1'), ctrl.get('p2')) != (p1, p2):
+            self.set_parameters(CONTROLLER, {'poles': [p1, p2]})
+        wanted = {'p1': p1, 'p2': p2, 'design': design}
+        if design == 'weighted_sum':
+            wanted['mu'] = float(mu)
+        params = {'poles': [p1, p2], 'lambda': 0.0, 'design': design, 'mu': float(mu),
+                  'error_weight': float(error_weight)}
+        old = self.metrics or {}
+        same = all(old.get(k) == v for k, v in wanted.items()) and old.get('status') == 'optimal'
+        previous_id = None if same else old.get('plan_id')
+        if not same:   # setting equal values would still re-plan (an identical new plan)
+            self.set_parameters(PLANNER, params)
+
+        def planned():
+            m = self.metrics
+            if m is None or m.get('plan_id') == previous_id:
+                return False
+            if m.get('status') == 'failed':
+                raise RuntimeError(f'planner failed for poles {poles} mu {mu}: {m}')
+            return all(m.get(k) == v for k, v in wanted.items())
+        self.spin_until(planned, f'design_metrics for poles {poles} mu {mu} ({design})')
+        digest = self.metrics['reference_digest']
+        self.spin_until(lambda: (self.status is not None
+                                 and self.status.get('reference_digest') == digest
+                                 and (self.status.get('p1'), self.status.get('p2')) == (p1, p2)
+                                 and self.path is not None
+                                 and interface.path_digest(self.path) == digest),
+                        f'controller_status tracking reference {digest} with poles {poles}')
+        return dict(self.metrics)
+
+    def start_recording(self) -> None:
+        """From now on each flight waits for the recorder (just started, latched topics held).
+
+        A recorder that joins late receives the last message of each latched topic once.
+        """
+        self.recorder = True
+        self._ends_before = sum(1 for ev in self._events if ev.name == interface.FLIGHT_END)
+        self._latched_before = {t: n - 1 for t, n in self.latched_counts.items() if n > 0}
+
+    def wait_recorder_latched(self) -> None:
+        """Wait until the recorder holds every latched message this driver received.
+
+        The bag pairs each flight with the latest design, Path and controller status received
+        before its flight_start: they must be in the bag before the flight starts.
+        """
+        def caught_up():
+            st = self.recorder_status or {}
+            return all(st.get(f'count {topic}', -1) >= n - self._latched_before.get(topic, 0)
+                       for topic, n in self.latched_counts.items())
+        self.spin_until(caught_up, f'the recorder to receive the latched topics '
+                        f'{self.latched_counts}')
+
+    def fly(self) -> Flown:
+        """Start a flight, collect it until its flight_end, and measure it."""
+        if self.recorder:
+            self.wait_recorder_latched()
+        metrics = dict(self.metrics)
+        path = self.path
+        self._states.clear()
+        self._thrusts.clear()
+        future = self._start.call_async(Trigger.Request())
+        self.spin_until(future.done, interface.START_FLIGHT_SERVICE)
+        response = future.result()
+        match = re.search(r'flight_id=(\d+)', response.message)
+        if not response.success or match is None:
+            raise RuntimeError(f'start_flight refused: {response.message}')
+        flight_id = int(match.group(1))
+
+        def end_marker():
+            for ev in self._events:
+                values = interface.key_values(ev)
+                if ev.name == interface.FLIGHT_END and values.get('flight_id') == str(flight_id):
+                    return values
+            return None
+        self.spin_until(lambda: end_marker() is not None, f'flight_end of flight {flight_id}',
+                        timeout=self.timeout + 60.0)
+        end = end_marker()
+        steps = int(end['steps'])
+        self.spin_until(lambda: len(self._states) >= steps + 1 and len(self._thrusts) >= steps,
+                        f'{steps + 1} states and {steps} thrusts of flight {flight_id}', 5.0)
+        if self.recorder:
+            # The bag pairs latched data with flights by receive time: never publish the next
+            # design before the recorder has seen this flight's end.
+            ends = sum(1 for ev in self._events
+                       if ev.name == interface.FLIGHT_END) - self._ends_before
+            self.spin_until(lambda: (self.recorder_status is not None and
+                                     self.recorder_status.get('flight_end', -1) >= ends),
+                            f'the recorder to receive flight_end of flight {flight_id}',
+                            timeout=self.timeout + 60.0)
+        if end.get('status', 'ok') != 'ok':
+            raise RuntimeError(f'flight {flight_id} ended with status {end.get("status")}')
+        record = self._record(flight_id, metrics, path, steps)
+        return Flown(record=record, metrics=flight_metrics(record), end=end)
+
+    def _record(self, flight_id: int, metrics: dict, path: Path, steps: int) -> FlightRecord:
+        state_by_ns = {interface.ns_from_time(m.header.stamp): m for m in self._states}
+        thrust_by_ns = {interface.ns_from_time(m.header.stamp): m for m in self._thrusts}
+        t_ns = np.array(sorted(state_by_ns), dtype=np.int64)[:steps + 1]
+        state = np.array([interface.odometry_to_state(state_by_ns[t]) for t in t_ns])
+        thrust = np.array([interface.joint_state_to_thrust(thrust_by_ns[t]) for t in t_ns[:-1]])
+        ref_t, ref_z = interface.path_to_reference(path)
+        return FlightRecord(flight_id=flight_id, bag='live', design=metrics,
+                            poles=(float(metrics['p1']), float(metrics['p2'])),
+                            reference_t_ns=ref_t, reference_z=ref_z, t_ns=t_ns, state=state,
+                            thrust=thrust, end_status='ok')
+
+    def close(self) -> None:
+        """Destroy the node (the caller shuts rclpy down)."""
+        self.executor_.remove_node(self)
+        self.destroy_node()

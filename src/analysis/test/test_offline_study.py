@@ -1,0 +1,91 @@
+"""The offline study: batched flights, refined best mu, closed-loop-optimal, Results 1-3."""
+import math
+
+from altitude_lqr.control_laws import rotor_thrusts
+from altitude_lqr.gains import gains_from_poles
+from analysis.frontier import analyse_controller, flight_metrics, group_by_poles
+from analysis.paper_results import evaluate_results
+import numpy as np
+from pareto_planner.reference import reference_samples
+from pareto_planner.sweep import default_mus
+import pytest
+
+from analysis import offline_study
+from quad_sim import closed_loop
+
+POLES = ((-20.0, -200.0), (-50.0, -500.0))
+
+
+@pytest.fixture(scope='module')
+def study():
+    settings = offline_study.StudySettings(poles=POLES, mus=tuple(default_mus(21)))
+    return settings, offline_study.run_offline_study(settings)
+
+
+def _cost(poles, settings, mu):
+    designer = offline_study.designer_for(poles, settings)
+    _, z = reference_samples(designer.solve(mu))
+    gains = gains_from_poles(*poles)
+    return float(closed_loop.simulate(z, lambda s, r: rotor_thrusts(s, r, gains)).cost[0])
+
+
+def test_batch_rows_fly_exactly_like_single_flights(study):
+    settings, run = study
+    rec = run.records[3]
+    gains = gains_from_poles(*rec.poles)
+    single = closed_loop.simulate(rec.reference_z, lambda s, r: rotor_thrusts(s, r, gains))
+    assert np.array_equal(single.state[0], rec.state)
+    assert np.array_equal(single.thrust[0], rec.thrust)
+
+
+def test_every_flight_is_counted(study):
+    settings, run = study
+    sweep = settings.sweep_mus().size
+    # sweep + refined best + closed-loop optimal, per pole pair
+    assert len(run.records) == len(POLES) * (sweep + 2)
+    assert all(r.thrust.shape == (1000, 2) and r.state.shape == (1001, 6) for r in run.records)
+
+
+def test_best_mu_is_a_refined_local_minimum(study):
+    settings, run = study
+    grid = settings.sweep_mus()
+    for poles in POLES:
+        mu = run.best_mu[poles]
+        assert not np.any(np.isclose(grid, mu, rtol=1e-3)), 'best mu not refined off the grid'
+        best = _cost(poles, settings, mu)
+        # an independent check of the minimum: a relative step of 1e-3 either way costs more
+        assert _cost(poles, settings, mu * (1 + 1e-3)) > best
+        assert _cost(poles, settings, mu * (1 - 1e-3)) > best
+        assert run.evaluations[poles] > 0
+
+
+def test_refinement_precision_in_mu():
+    # a bracket of 0.6 in log mu shrinks to 1e-6 relative: the two searches below with tol
+    # 1e-6 and 1e-8 agree on mu to better than 2e-6 relative
+    settings = offline_study.StudySettings(poles=(POLES[0],))
+    designer = offline_study.designer_for(POLES[0], settings)
+    lo, hi = math.log(1000.0), math.log(4000.0)
+    coarse, _ = offline_study.refine_best_mu([designer], [POLES[0]], [(lo, hi)],
+                                             [(math.inf, 2000.0)], 1e-6)
+    fine, _ = offline_study.refine_best_mu([designer], [POLES[0]], [(lo, hi)],
+                                           [(math.inf, 2000.0)], 1e-8)
+    assert abs(coarse[0] / fine[0] - 1.0) < 2e-6
+
+
+def test_results_and_optimal_reference(study):
+    _, run = study
+    controllers = [analyse_controller(g)
+                   for g in group_by_poles([flight_metrics(r) for r in run.records])]
+    assert [c.poles for c in controllers] == list(POLES)
+    results = evaluate_results(controllers)
+    for key in ('result1', 'result2', 'result3'):
+        assert results[key]['holds'], results[key]
+        assert results[key]['min_neighbour_ratio'] > 1.0
+    for c in controllers:
+        assert c.best.mu == pytest.approx(run.best_mu[c.poles])
+        assert c.optimal.actual_J < c.best.actual_J < c.head.actual_J
+
+
+def test_bad_mus_refused():
+    with pytest.raises(ValueError, match='finite and >= 0'):
+        offline_study.StudySettings(mus=(1.0, -2.0)).sweep_mus()
