@@ -198,3 +198,22 @@ def test_nan_command_rejected_and_flight_times_out_without_controller(graph, cli
         result = client.call(set_params, request).results[0]
         assert not result.successful and reason in result.reason, (name, result.reason)
     graph.check_alive()
+
+
+def test_older_reference_delivered_late_is_ignored(graph, client):
+    """A latched Path that arrives after a newer one (DDS redelivery) does not replace it."""
+    graph.start('controller', 'altitude_lqr', 'controller')
+    client.spin_until(lambda: client.count_subscribers(interface.REFERENCE_TOPIC) >= 1, 20.0,
+                      'the controller to subscribe the reference')
+    digest_a = client.publish_reference(T, RAMP, issued_ns=1_000)
+    client.wait_controller(digest_a)
+    digest_b = client.publish_reference(T, MIN_JERK, issued_ns=2_000)
+    client.wait_controller(digest_b)
+    client.publish_reference(T, RAMP, issued_ns=1_000)        # the old plan, again
+    deadline = time.monotonic() + 1.0
+    client.spin_until(lambda: time.monotonic() > deadline, 5.0, 'a second')
+    assert client.controller_status['reference_digest'] == digest_b
+    assert 'arrived late: ignored' in graph.log('controller')
+    # the same reference issued anew is a new plan and is tracked
+    assert client.publish_reference(T, RAMP, issued_ns=3_000) == digest_a
+    client.wait_controller(digest_a)

@@ -85,7 +85,10 @@ def test_planner_latches_replans_and_refuses(graph, probe):
     time.sleep(0.5)
     probe.subscribe()
     assert probe.spin_until(lambda: probe.paths and probe.metrics), graph.log('planner')
-    assert len(probe.paths) == 1 and len(probe.metrics) == 1   # the latched sample only
+    # the latched sample only: a late joiner may see that one sample delivered more than
+    # once by Fast DDS (seen under load), never an older or another plan
+    assert len({interface.path_digest(p) for p in probe.paths}) == 1
+    assert {_metrics(m)['plan_id'] for m in probe.metrics} == {'1'}
     first = _metrics(probe.metrics[-1])
     assert first['plan_id'] == '1' and first['status'] == 'optimal'
     assert first['solver_path'] == 'reduced' and first['lambda'] == '-20.0'

@@ -60,6 +60,7 @@ class ControllerNode(Node):
         self._gains, self._pd, self._params = self._read_law({})
         self._reference: ReferenceSamples | None = None
         self._digest = 'none'
+        self._issued_ns = -1
         self._thrust = interface.thrust_to_joint_state(0.0, 0.0, 0)
 
         self._thrust_pub = self.create_publisher(JointState, interface.THRUST_TOPIC,
@@ -108,10 +109,19 @@ class ControllerNode(Node):
 
     # -- callbacks ----------------------------------------------------------------------------
     def _on_reference(self, msg: Path) -> None:
+        issued = interface.path_issued_ns(msg)
+        if self._reference is not None and issued <= self._issued_ns:
+            digest = interface.path_digest(msg)
+            if digest != self._digest:
+                self.get_logger().warning(
+                    f'reference {digest} issued before the one tracked ({self._digest}) '
+                    'arrived late: ignored')
+            return
         try:
             t_ns, z = interface.path_to_reference(msg)
             self._reference = ReferenceSamples(t_ns, z)
             self._digest = interface.path_digest(msg)
+            self._issued_ns = issued
         except ValueError as exc:
             self.get_logger().error(f'reference rejected, keeping the previous one: {exc}')
             return

@@ -13,10 +13,10 @@ its receive times. The design metrics, controller status and reference are the l
 received before the flight_start. Problems are collected, never raised: a damaged bag yields
 what is intact plus a list of one-line problems that name the file.
 """
-import bisect
 from dataclasses import dataclass, field
 import os
 import pathlib
+import struct
 from typing import Iterator
 
 from mcap.exceptions import InvalidMagic, McapError
@@ -116,7 +116,8 @@ def _scan_file(path: pathlib.Path, topics: set[str] | None, scan: _Scan) -> None
     except InvalidMagic:
         scan.problems.append(f'{path}: not an MCAP file (no MCAP magic at its start)')
         return
-    except (McapError, EOFError, OSError, ValueError, KeyError, IndexError) as exc:
+    except (McapError, EOFError, OSError, ValueError, KeyError, IndexError, struct.error,
+            RuntimeError) as exc:
         scan.truncated = True
         scan.problems.append(f'{path}: truncated or damaged after {len(scan.messages)} '
                              f'messages ({type(exc).__name__}: {exc}); read what is intact')
@@ -164,17 +165,12 @@ def parse_key_values(msg) -> dict:
     return {key: _parse_value(value) for key, value in interface.key_values(msg).items()}
 
 
-def _latest_before(items: list[tuple[int, object]], t_ns: int):
-    """The last item of ``(log_time, value)`` (sorted) received at or before ``t_ns``."""
-    times = [t for t, _ in items]
-    i = bisect.bisect_right(times, t_ns)
-    return items[i - 1][1] if i else None
-
-
 def _runs(stamped: list[tuple[int, int, object]]) -> list[list[tuple[int, int, object]]]:
     """Split ``(log_time, stamp_ns, value)`` (topic order) into runs restarting at stamp 0."""
     runs: list[list] = []
     for item in stamped:
+        if runs and item[1] == runs[-1][-1][1] and item[2] == runs[-1][-1][2]:
+            continue   # the same message again (the sim resends the state t_0 until answered)
         if not runs or item[1] == 0 or item[1] <= runs[-1][-1][1]:
             runs.append([])
         runs[-1].append(item)
@@ -224,6 +220,42 @@ def _pair_runs(runs: list[list], starts: list[_Marker], ends: list, problems: li
     return _assign(runs, windows)
 
 
+def _flight_context(path_items: list, design_items: list, pole_items: list,
+                    start_ns: int) -> dict:
+    """Reference, design metrics and poles in force at a flight's start.
+
+    The reference is the newest-issued Path received before the start (a latched Path that
+    DDS delivers again late has an older issue stamp and loses); design metrics and controller
+    status are the latest received before the start that name that Path's digest (else the
+    latest at all).
+    """
+    paths = [m for t, m in path_items if t <= start_ns]
+    reference = max(paths, key=interface.path_issued_ns) if paths else None
+    try:
+        digest = interface.path_digest(reference) if reference is not None else None
+    except ValueError:
+        digest = None
+
+    def latest(items, matches):
+        before = [v for t, v in items if t <= start_ns]
+        chosen = [v for v in before if matches(v)]
+        return chosen[-1] if chosen else (before[-1] if before else None)
+
+    design = latest(design_items, lambda d: str(d.get('reference_digest')) == digest)
+    status = latest(pole_items, lambda p: p[1] == digest)
+    return {'reference': reference, 'design': design,
+            'poles': None if status is None else status[0]}
+
+
+def _unique_stamps(items: list) -> list:
+    """Drop repeated stamps (a resent state t_0 or a redelivered command), keeping the first."""
+    out = []
+    for item in items:
+        if not out or item[1] != out[-1][1]:
+            out.append(item)
+    return out
+
+
 def _build_flight(path: str, start: _Marker, end: _Marker | None, states: list, thrusts: list,
                   context: dict, problems: list[str]) -> FlightRecord | None:
     flight_id = start.values.get('flight_id')
@@ -250,8 +282,8 @@ def _build_flight(path: str, start: _Marker, end: _Marker | None, states: list, 
     if not isinstance(steps, int) or steps < 1:
         problems.append(f'{label}: markers give no valid steps count ({steps!r}): skipped')
         return None
-    states = sorted(states, key=lambda item: item[1])
-    thrusts = sorted(thrusts, key=lambda item: item[1])
+    states = _unique_stamps(sorted(states, key=lambda item: item[1]))
+    thrusts = _unique_stamps(sorted(thrusts, key=lambda item: item[1]))
     if states and len(thrusts) == steps + 1 and thrusts[-1][1] == states[-1][1]:
         thrusts = thrusts[:-1]   # the controller's reply to the final state: never applied
     if len(states) != steps + 1 or len(thrusts) != steps:
@@ -344,12 +376,11 @@ def read_bag(path: str | os.PathLike) -> BagContents:
         values = parse_key_values(m)
         if isinstance(values.get('p1'), (int, float)) and isinstance(
                 values.get('p2'), (int, float)):
-            pole_items.append((t, (values['p1'], values['p2'])))
+            pole_items.append((t, ((values['p1'], values['p2']),
+                                   str(values.get('reference_digest', '')))))
     path_items = by_topic.get(interface.REFERENCE_TOPIC, [])
     for i, start in enumerate(starts):
-        context = {'reference': _latest_before(path_items, start.log_time),
-                   'design': _latest_before(design_items, start.log_time),
-                   'poles': _latest_before(pole_items, start.log_time)}
+        context = _flight_context(path_items, design_items, pole_items, start.log_time)
         flight = _build_flight(name, start, ends[i], state_runs[i] if i < len(state_runs)
                                else [], thrust_runs[i] if i < len(thrust_runs) else [],
                                context, problems)

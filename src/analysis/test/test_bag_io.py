@@ -270,3 +270,39 @@ def test_states_outside_flights_are_not_mixed_in(tmp_path):
     for flight in contents.flights:
         _, _, state, _ = flight_data(1.0 + 0.1 * flight.flight_id)
         np.testing.assert_allclose(flight.state, state, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize('fraction', [0.1, 0.3, 0.45, 0.7, 0.8, 0.9, 0.99])
+def test_truncated_anywhere_never_raises(tmp_path, fraction):
+    bag = tmp_path / 'cut.mcap'
+    write_bag(bag, flights=(1, 2, 3), chunk_size=64 * 1024)
+    data = bag.read_bytes()
+    bag.write_bytes(data[:int(len(data) * fraction)])
+    contents = read_bag(bag)
+    assert contents.truncated
+    assert any(str(bag) in p and 'truncated' in p for p in contents.problems)
+    assert len(contents.flights) <= 3
+    for flight in contents.flights:   # what is returned is whole
+        assert flight.state.shape == (1001, 6) and flight.thrust.shape == (1000, 2)
+
+
+def test_resent_initial_state_is_read_once(tmp_path):
+    """The sim resends the state t_0 until the first command arrives: one state is kept."""
+    bag = tmp_path / 'resent'
+    writer = BagWriter(bag)
+    for topic, (msg_class, qos) in message_types.STUDY_TOPICS.items():
+        writer.add_topic(topic, message_types.type_name(msg_class), [qos])
+    messages = flight_messages(1, 1.0, T0)
+    first_state = next(i for i, m in enumerate(messages) if m[0] == interface.STATE_TOPIC)
+    topic, msg, log_time = messages[first_state]
+    for repeat in (1, 2):   # two resends, 0.25 s apart, before the first command
+        messages.insert(first_state + repeat, (topic, msg, log_time + repeat * 250_000_000))
+    for topic, msg, log_time in sorted(messages, key=lambda m: m[2]):
+        writer.write(topic, serialize_message(msg), log_time)
+    writer.close()
+    contents = read_bag(bag)
+    assert contents.topic_counts[interface.STATE_TOPIC] == 1003
+    assert [f.flight_id for f in contents.flights] == [1], contents.problems
+    _, _, state, thrust = flight_data(1.0)
+    np.testing.assert_allclose(contents.flights[0].state, state, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(contents.flights[0].thrust, thrust)

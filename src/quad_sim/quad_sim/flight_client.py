@@ -74,9 +74,10 @@ class FlightClient(Node):
                 raise TimeoutError(f'timed out after {timeout:g} s waiting for {what}')
             self.executor_.spin_once(timeout_sec=0.05)
 
-    def publish_reference(self, t: np.ndarray, z: np.ndarray) -> str:
-        """Publish the reference (latched) and return its digest."""
-        msg = interface.reference_to_path(t, z)
+    def publish_reference(self, t: np.ndarray, z: np.ndarray,
+                          issued_ns: int | None = None) -> str:
+        """Publish the reference (latched; issued now by default) and return its digest."""
+        msg = interface.reference_to_path(t, z, issued_ns)
         self._ref_pub.publish(msg)
         return interface.path_digest(msg)
 

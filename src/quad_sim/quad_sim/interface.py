@@ -13,6 +13,7 @@ xdot, ydot         Odometry twist.linear (body frame ``base_link``, REP-105)
 qdot               Odometry twist.angular.y = -qdot
 u1, u2             JointState effort [N] of joints ``rotor_left``, ``rotor_right``
 reference(t)       Path poses: pose.position.z at header.stamp = sample time
+plan issue time    Path header.stamp (wall clock): orders plans
 =================  ==========================================================
 
 Times in messages are simulation time (the simulator's /clock), starting at 0 each flight.
@@ -20,6 +21,7 @@ This module imports message types and rclpy's QoS only; it holds no node.
 """
 import hashlib
 import math
+import time
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -144,11 +146,17 @@ def joint_state_to_thrust(msg: JointState) -> tuple[float, float]:
     return float(msg.effort[0]), float(msg.effort[1])
 
 
-def reference_to_path(t: np.ndarray, z: np.ndarray) -> Path:
-    """The reference altitude samples z(t) as nav_msgs/Path (stamps: sample times)."""
+def reference_to_path(t: np.ndarray, z: np.ndarray, issued_ns: int | None = None) -> Path:
+    """The reference altitude samples z(t) as nav_msgs/Path.
+
+    Pose stamps are the sample times on the simulation clock. The Path's own header stamp is
+    the plan's issue time (wall clock, ns; default now): it orders plans, so a receiver can
+    refuse an older plan that DDS delivers again after a newer one (seen with transient_local
+    under load).
+    """
     msg = Path()
     msg.header.frame_id = WORLD_FRAME
-    msg.header.stamp = time_from_ns(0)
+    msg.header.stamp = time_from_ns(time.time_ns() if issued_ns is None else issued_ns)
     poses = []
     for ti, zi in zip(np.asarray(t, dtype=float), np.asarray(z, dtype=float), strict=True):
         pose = PoseStamped()
@@ -172,6 +180,11 @@ def path_to_reference(msg: Path) -> tuple[np.ndarray, np.ndarray]:
     if not np.all(np.isfinite(z)):
         raise ValueError('reference path contains NaN or infinite altitudes')
     return t_ns, z
+
+
+def path_issued_ns(msg: Path) -> int:
+    """Issue time of a reference Path (its header stamp), see :func:`reference_to_path`."""
+    return ns_from_time(msg.header.stamp)
 
 
 def path_digest(msg: Path) -> str:
