@@ -16,6 +16,7 @@ import time
 _LOCK_DIR = pathlib.Path(tempfile.gettempdir()) / 'pareto_stiffness_domains'
 #: Domain ids handed out (Fast DDS on Linux supports 0..232; stay in the conventional range).
 DOMAIN_RANGE = range(11, 101)
+_reservations = 0
 
 
 class DomainReservation:
@@ -50,7 +51,12 @@ class DomainReservation:
 def reserve_domain() -> DomainReservation:
     """Lock and return a ROS domain id no other process on this machine holds."""
     _LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    start = os.getpid() % len(DOMAIN_RANGE)
+    # never hand one process the same id twice in a row: rclpy keeps a shut-down context's
+    # DDS participant (and its latched samples) alive until it is garbage collected, so a
+    # later test in the same process on the same domain would hear the earlier one
+    global _reservations
+    start = (os.getpid() + _reservations) % len(DOMAIN_RANGE)
+    _reservations += 1
     ids = list(DOMAIN_RANGE)[start:] + list(DOMAIN_RANGE)[:start]
     for domain_id in ids:
         handle = open(_LOCK_DIR / f'{domain_id}.lock', 'w')
