@@ -7,4 +7,4 @@ cd "$ROOT"
 # shellcheck disable=SC1091
 source scripts/setup_env.sh
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-exec experiment "$@"
+exec "$ROOT/install/analysis/lib/analysis/experiment" "$@"   # ros2 run analysis experiment

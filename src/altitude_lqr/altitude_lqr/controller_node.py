@@ -6,20 +6,17 @@ state publishes the rotor thrusts (sensor_msgs/JointState efforts of ``rotor_lef
 Before any reference arrives the reference is the current altitude (hold). The latched
 ``controller_status`` tells a driver which poles, gains and reference are in use.
 """
-import gc
 import math
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry, Path
+from quad_sim.node_main import spin_1khz_node
 from rcl_interfaces.msg import (
     FloatingPointRange,
     ParameterDescriptor,
     ParameterType,
     SetParametersResult,
 )
-import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -144,21 +141,7 @@ class ControllerNode(Node):
 
 def main(args=None) -> None:
     """Run the controller node until Ctrl-C or SIGTERM."""
-    rclpy.init(args=args)
-    node = ControllerNode()
-    executor = EventsExecutor()
-    executor.add_node(node)
-    gc.collect()
-    gc.freeze()
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.remove_node(node)
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_1khz_node(ControllerNode, args)
 
 
 if __name__ == '__main__':

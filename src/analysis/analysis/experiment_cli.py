@@ -189,6 +189,43 @@ def fly_controller(driver, poles, mus, args, progress: Progress) -> list:
     return flown
 
 
+def start_recorder(graph, driver, params: list[str], bag: pathlib.Path,
+                   attempts: int = 3, match_timeout: float = 15.0) -> None:
+    """Start the recorder and wait until its subscriptions are matched with the publishers.
+
+    The recorder's own status names the publishers matched per topic; a graph-level
+    subscriber count is not enough (seen once: the sim never matched a new recorder and the
+    flight went unrecorded). An attempt whose streams do not match in ``match_timeout`` is
+    stopped (nothing was flown yet, its bag holds only latched data) and started again.
+    """
+    from quad_sim import interface
+    streams = (interface.STATE_TOPIC, interface.THRUST_TOPIC, interface.CLOCK_TOPIC,
+               interface.FLIGHT_EVENTS_TOPIC)
+    for attempt in range(1, attempts + 1):
+        driver.recorder_status = None
+        graph.start('recorder', 'analysis', 'recorder',
+                    ros_args=params + ['-p', f'output:={bag}', '-p', 'status_period:=0.05'])
+
+        def matched():
+            st = driver.recorder_status
+            return st is not None and all(
+                int(st.get(f'publishers {topic}', 0)) >= 1 for topic in streams)
+        try:
+            driver.spin_until(matched, 'the recorder to match the study streams',
+                              timeout=match_timeout)
+            return
+        except TimeoutError:
+            graph.check_alive()
+            status = driver.recorder_status
+            graph.stop(labels=['recorder'])
+            del graph.procs['recorder']
+            if bag.exists():
+                bag.unlink()   # latched messages only: no flight was flown while recording
+            print(f'experiment: recorder attempt {attempt}: streams not matched within '
+                  f'{match_timeout:g} s ({status}); restarting it', file=sys.stderr)
+    raise TimeoutError(f'the recorder did not match the study streams in {attempts} attempts')
+
+
 def run_graph(args, mus: np.ndarray, out: pathlib.Path) -> dict:
     """Start the graph, fly the study, stop the graph, analyse the bag."""
     from quad_sim.graph_launch import GraphProcesses, reserve_domain
@@ -198,7 +235,6 @@ def run_graph(args, mus: np.ndarray, out: pathlib.Path) -> dict:
     from analysis.analyze_cli import analyse
     from analysis.bag_reader import read_bag
     from analysis.study_driver import StudyDriver
-    from quad_sim import interface
     config = _config_path()
     params = ['--params-file', str(config)] if config else []
     bag = out / 'bags' / 'study.mcap'
@@ -225,15 +261,7 @@ def run_graph(args, mus: np.ndarray, out: pathlib.Path) -> dict:
                 # is matched and every first call is paid before the recorder starts
                 driver.configure(tuple(args.poles[0]), mu=0.0)
                 driver.fly()
-                graph.start('recorder', 'analysis', 'recorder',
-                            ros_args=params + ['-p', f'output:={bag}', '-p',
-                                               'status_period:=0.05'])
-                driver.spin_until(
-                    lambda: (driver.recorder_status is not None
-                             and driver.count_subscribers(interface.STATE_TOPIC) >= 3
-                             and driver.count_subscribers(interface.THRUST_TOPIC) >= 3
-                             and driver.count_subscribers(interface.FLIGHT_EVENTS_TOPIC) >= 2),
-                    'the recorder to subscribe the study topics')
+                start_recorder(graph, driver, params, bag)
                 driver.start_recording()
                 per = len(mus) + (0 if args.no_optimal else 1)
                 progress = Progress(per * len(args.poles))

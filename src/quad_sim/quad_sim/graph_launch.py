@@ -111,14 +111,15 @@ class GraphProcesses:
                 raise RuntimeError(f'process {label} exited with {proc.returncode}:\n'
                                    f'{self.log(label)[-3000:]}')
 
-    def stop(self, timeout: float = 10.0) -> dict[str, int]:
-        """SIGINT every process (clean shutdown), then SIGKILL stragglers; return exit codes."""
-        for proc in self.procs.values():
+    def stop(self, timeout: float = 10.0, labels: list[str] | None = None) -> dict[str, int]:
+        """SIGINT the processes (all, or ``labels``), then SIGKILL stragglers; exit codes."""
+        chosen = {k: v for k, v in self.procs.items() if labels is None or k in labels}
+        for proc in chosen.values():
             if proc.poll() is None:
                 proc.send_signal(signal.SIGINT)
         deadline = time.monotonic() + timeout
         codes = {}
-        for label, proc in self.procs.items():
+        for label, proc in chosen.items():
             try:
                 codes[label] = proc.wait(max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:

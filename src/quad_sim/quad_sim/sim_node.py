@@ -5,7 +5,6 @@ every step, subscribes the rotor thrusts (sensor_msgs/JointState). Flights are s
 aborted with std_srvs/Trigger services and announced with FLIGHT_START / FLIGHT_END markers.
 The stepping rules (lockstep, realtime) live in :mod:`quad_sim.flight`.
 """
-import gc
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -16,10 +15,7 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
@@ -27,6 +23,7 @@ from std_srvs.srv import Trigger
 
 from quad_sim import flight as flight_core
 from quad_sim import interface, plant
+from quad_sim.node_main import spin_1khz_node
 
 #: Wall-clock period of the lockstep watchdog that enforces command_timeout [s].
 WATCHDOG_PERIOD = 0.05
@@ -238,21 +235,7 @@ class SimNode(Node):
 
 def main(args=None) -> None:
     """Run the simulator node until Ctrl-C or SIGTERM."""
-    rclpy.init(args=args)
-    node = SimNode()
-    executor = EventsExecutor()
-    executor.add_node(node)
-    gc.collect()
-    gc.freeze()
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.remove_node(node)
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_1khz_node(SimNode, args)
 
 
 if __name__ == '__main__':
