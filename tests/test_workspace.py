@@ -25,3 +25,13 @@ def test_package_xml_parses_with_valid_maintainer():
         assert (ROOT / 'src' / name / 'resource' / name).exists()
         cfg = (ROOT / 'src' / name / 'setup.cfg').read_text()
         assert f'install_scripts=$base/lib/{name}' in cfg
+
+
+def test_colcon_meta_is_used():
+    """colcon.meta orders the system tests after every package they start (build deps)."""
+    out = subprocess.run(['colcon', 'info', '--base-paths', 'src', 'tests',
+                          '--packages-select', 'system_tests'], cwd=ROOT,
+                         capture_output=True, text=True, check=True).stdout
+    build = next(line for line in out.splitlines() if line.strip().startswith('build:'))
+    assert set(build.split()[1:]) == set(PACKAGES)
+    assert "pytest-args: ['-p', 'no:cacheprovider', '-v']" in out
