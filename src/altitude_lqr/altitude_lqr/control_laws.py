@@ -87,7 +87,7 @@ def _rotor_thrusts_single(state: np.ndarray, reference: float, gains: AltitudeGa
     from it by round-off only (exactly zero in the nominal study).
     """
     x, y, q, xd, yd, qd = state.tolist()
-    total = -gains.k1 * y - gains.k2 * yd + gains.n1 * reference + params.hover_thrust
+    total = altitude_thrust(y, yd, reference, gains, params)   # Eq. (13) on plain floats
     c, _ = _attitude_coefficients(pd, float(params.gravity))
     cx, _, cq, cxd, _, cqd = c.tolist()
     qdd = cx * x + cq * q + cxd * xd + cqd * qd
