@@ -212,8 +212,7 @@ def run_offline_study(settings: StudySettings = StudySettings()) -> StudyRun:
         designs += ds
         rows += [poles[c]] * len(ds)
     records = fly_designs(designs, rows, settings.rate_hz)
-    costs = np.array([_cost(r, 1.0 / settings.rate_hz) for r in records]).reshape(
-        len(poles), mus.size)
+    costs = _costs(records, 1.0 / settings.rate_hz).reshape(len(poles), mus.size)
     brackets = [bracket_around_best(mus, costs[c]) for c in range(len(poles))]
     initial = [(float(costs[c].min()), float(mus[int(np.argmin(costs[c]))]))
                for c in range(len(poles))]
@@ -231,10 +230,12 @@ def run_offline_study(settings: StudySettings = StudySettings()) -> StudyRun:
                     seconds=time.perf_counter() - start)
 
 
-def _cost(record: FlightRecord, dt: float) -> float:
-    """Actual cost of a record (Eq. 11 on the plant's accelerations under its thrust)."""
-    acc = plant.accelerations(record.state[:-1], record.thrust[:, 0], record.thrust[:, 1])
-    return float(tracking.actual_cost(acc, dt))
+def _costs(records: list[FlightRecord], dt: float) -> np.ndarray:
+    """Actual cost of each record (Eq. 11 on the plant's accelerations under its thrust)."""
+    state = np.stack([r.state[:-1] for r in records])
+    thrust = np.stack([r.thrust for r in records])
+    acc = plant.accelerations(state, thrust[..., 0], thrust[..., 1])
+    return tracking.actual_cost(acc, dt)
 
 
 def estimator_comparison(poles: tuple, settings: StudySettings) -> dict:

@@ -96,7 +96,8 @@ def step(state: np.ndarray, u1, u2, dt: float = DT,
     if total.shape != shape:
         shape = np.broadcast_shapes(shape, total.shape)
     acc = np.zeros(shape + (3,))
-    if not (q0.any() or qd0.any() or diff.any()):
+    # (np.count_nonzero: a C call, several times cheaper than ndarray.any() per step)
+    if not (np.count_nonzero(q0) or np.count_nonzero(qd0) or np.count_nonzero(diff)):
         # Level over the whole step: xddot = 0, yddot = T/M - g constant (Eqs. 7-8 at q = 0).
         ay = total * (1.0 / params.mass) - params.gravity
         acc[..., 1] = ay
