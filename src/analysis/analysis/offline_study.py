@@ -37,7 +37,7 @@ class StudySettings:
     poles: tuple = STUDY_POLES
     mus: tuple | None = None          # None: pareto_planner.sweep.default_mus()
     search_tol: float = 1e-6          # relative precision of the best mu
-    search_points: int = 96           # evaluations per batched search round
+    search_points: int = 24           # evaluations per batched search round (24: fastest measured)
     estimator: str = 'eq29'
     knots: int = 60
     horizon: float = 1.0
@@ -139,20 +139,22 @@ def fly_designs(designs: list[Design], poles_per_row: list[tuple], rate_hz: floa
     """Fly designs (any mix of pole pairs) in one batch; one FlightRecord per design."""
     if not designs:
         return []
-    t, refs = sample_designs(designs, rate_hz)
+    _, refs = sample_designs(designs, rate_hz)
     result = fly_references(refs, poles_per_row, 1.0 / rate_hz)
-    t_ns = np.array([interface.step_ns(k, 1.0 / rate_hz) for k in range(refs.shape[1])],
+    return [_record(design, poles_per_row[i], first_id + i, refs[i].copy(), result.state[i],
+                    result.thrust[i], rate_hz, bag) for i, design in enumerate(designs)]
+
+
+def _record(design: Design, poles: tuple, flight_id: int, reference: np.ndarray,
+            state: np.ndarray, thrust: np.ndarray, rate_hz: float,
+            bag: str = 'offline') -> FlightRecord:
+    """The FlightRecord of one offline flight (samples at k / rate_hz, as the graph's)."""
+    t_ns = np.array([interface.step_ns(k, 1.0 / rate_hz) for k in range(reference.size)],
                     dtype=np.int64)
-    ref_t_ns = np.round(t * 1e9).astype(np.int64)
-    records = []
-    for i, design in enumerate(designs):
-        records.append(FlightRecord(
-            flight_id=first_id + i, bag=bag,
-            design=design_values(design, poles_per_row[i], first_id + i, rate_hz),
-            poles=tuple(poles_per_row[i]), reference_t_ns=ref_t_ns.copy(),
-            reference_z=refs[i].copy(), t_ns=t_ns, state=result.state[i],
-            thrust=result.thrust[i]))
-    return records
+    return FlightRecord(flight_id=flight_id, bag=bag,
+                        design=design_values(design, poles, flight_id, rate_hz),
+                        poles=tuple(poles), reference_t_ns=t_ns.copy(), reference_z=reference,
+                        t_ns=t_ns, state=state, thrust=thrust)
 
 
 def bracket_around_best(mus: np.ndarray, costs: np.ndarray) -> tuple[float, float]:
@@ -166,14 +168,16 @@ def bracket_around_best(mus: np.ndarray, costs: np.ndarray) -> tuple[float, floa
 
 def refine_best_mu(designers: list[TrajectoryDesigner], poles: list[tuple],
                    brackets: list[tuple[float, float]], start: list[tuple[float, float]],
-                   tol: float, points: int = 48,
-                   rate_hz: float = RATE_HZ) -> tuple[list[float], int]:
+                   tol: float, points: int = 48, rate_hz: float = RATE_HZ,
+                   flown: dict | None = None) -> tuple[list[float], int]:
     """Bounded scalar search of the least actual cost in log mu, all controllers batched.
 
     Each round flies ``points`` interior points of every bracket in one batch and shrinks the
     bracket to the two neighbours of the round's best, until the bracket spans at most
     ``tol`` in log mu (a relative precision ``tol`` in mu). ``start`` holds each controller's
     best (cost, mu) so far. Returns the best mu per controller and the number of flights.
+    If ``flown`` is a dict, it receives per controller index the best flight the search flew
+    itself, ``(design, reference, state, thrust)``, so it need not be flown again.
     """
     best = list(start)
     brackets = list(brackets)
@@ -186,12 +190,17 @@ def refine_best_mu(designers: list[TrajectoryDesigner], poles: list[tuple],
             spans.append((len(designs), len(ds)))
             designs += ds
             rows += [poles[c]] * len(ds)
-        costs = fly_references(sample_designs(designs, rate_hz)[1], rows, 1.0 / rate_hz).cost
+        refs = sample_designs(designs, rate_hz)[1]
+        result = fly_references(refs, rows, 1.0 / rate_hz)
+        costs = result.cost
         flights += len(designs)
         for c, (first, count) in enumerate(spans):
             j = first + int(np.argmin(costs[first:first + count]))
             if costs[j] < best[c][0]:
                 best[c] = (float(costs[j]), float(designs[j].mu))
+                if flown is not None:
+                    flown[c] = (designs[j], refs[j].copy(), result.state[j].copy(),
+                                result.thrust[j].copy())
             log_mu = math.log(designs[j].mu)
             grid = grids[c]
             k = int(np.clip(np.argmin(np.abs(grid - log_mu)), 1, grid.size - 2))
@@ -216,10 +225,17 @@ def run_offline_study(settings: StudySettings = StudySettings()) -> StudyRun:
     brackets = [bracket_around_best(mus, costs[c]) for c in range(len(poles))]
     initial = [(float(costs[c].min()), float(mus[int(np.argmin(costs[c]))]))
                for c in range(len(poles))]
+    flown: dict = {}
     best, flights = refine_best_mu(designers, poles, brackets, initial, settings.search_tol,
-                                   settings.search_points, settings.rate_hz)
-    extra = [designers[c].solve(best[c]) for c in range(len(poles))]
-    extra_rows = list(poles)
+                                   settings.search_points, settings.rate_hz, flown)
+    # the refined best was flown by the search itself (same batch math): record that flight
+    for c in sorted(flown):
+        design, ref, state, thrust = flown[c]
+        records.append(_record(design, poles[c], len(records), ref, state, thrust,
+                               settings.rate_hz))
+    missing = [c for c in range(len(poles)) if c not in flown]   # the sweep's best stood
+    extra = [designers[c].solve(best[c]) for c in missing]
+    extra_rows = [poles[c] for c in missing]
     if settings.optimal:
         extra += [closed_loop_optimal(problems[c], poles[c], rate_hz=settings.rate_hz,
                                       designer=designers[c]) for c in range(len(poles))]
