@@ -35,3 +35,11 @@ class ReferenceSamples:
         if value is not None:
             return value
         return float(np.interp(float(stamp_ns), self._t, self.z))
+
+    def sample_many(self, stamps_ns: np.ndarray) -> tuple[np.ndarray, bool]:
+        """:meth:`sample` at many stamps; also whether every stamp matched a sample exactly."""
+        stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
+        idx = np.clip(np.searchsorted(self.t_ns, stamps_ns), 0, self.t_ns.size - 1)
+        if np.array_equal(self.t_ns[idx], stamps_ns):
+            return self.z[idx], True
+        return np.interp(stamps_ns.astype(float), self._t, self.z), False

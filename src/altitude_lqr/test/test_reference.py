@@ -33,3 +33,14 @@ def test_between_samples_is_linear_and_after_the_end_holds():
 def test_bad_reference_is_refused(t_ns, z, reason):
     with pytest.raises(ValueError, match=reason):
         ReferenceSamples(np.array(t_ns), np.array(z))
+
+
+def test_sample_many_equals_sample_per_stamp():
+    ref = ReferenceSamples(np.array([0, 1_000_000, 2_000_000]), np.array([0.0, 1.0, 4.0]))
+    exact, on_grid = ref.sample_many(np.array([0, 2_000_000, 1_000_000]))
+    assert on_grid and exact.tolist() == [0.0, 4.0, 1.0]
+    stamps = np.array([-5, 500_000, 1_250_000, 3_000_000])
+    values, on_grid = ref.sample_many(stamps)
+    assert not on_grid
+    assert values.tolist() == [ref.sample(int(s)) for s in stamps]
+    assert values.tolist() == [0.0, 0.5, 1.75, 4.0]

@@ -103,6 +103,14 @@ def analyse(records: list[FlightRecord], out_dir: str | pathlib.Path, meta: dict
     return summary
 
 
+def add_analysis_options(parser: argparse.ArgumentParser) -> None:
+    """Options of the analysis that ``analyze`` and ``experiment`` share."""
+    parser.add_argument('--no-estimators', action='store_true',
+                        help='skip the offline eq24/eq29/eq30 comparison figure')
+    parser.add_argument('--no-graph-check', action='store_true',
+                        help='skip re-flying the recorded references offline')
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``analyze``."""
     parser = argparse.ArgumentParser(
@@ -110,10 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         'compromise, spring constant (Eq. 34), Results 1-3, figures and report.md.')
     parser.add_argument('bags', nargs='+', metavar='BAG', help='MCAP bag file(s) of the study')
     parser.add_argument('--out', default='results', help='output folder (default: results)')
-    parser.add_argument('--no-estimators', action='store_true',
-                        help='skip the offline eq24/eq29/eq30 comparison figure')
-    parser.add_argument('--no-graph-check', action='store_true',
-                        help='skip re-flying the recorded references offline')
+    add_analysis_options(parser)
     parser.add_argument('--no-figures', action='store_true',
                         help='write summary.json, CSVs and report.md but no figures')
     args = parser.parse_args(argv)

@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from analysis import offline_study
+from analysis.analyze_cli import add_analysis_options, analyse
 from analysis.offline_study import StudySettings
 
 DEFAULT_CONFIG = 'study.yaml'
@@ -106,10 +107,7 @@ def build_parser(defaults: dict) -> argparse.ArgumentParser:
                         help='skip the closed-loop-optimal reference')
     parser.add_argument('--offline', action='store_true',
                         help='compute the study with the offline batch simulator (no graph)')
-    parser.add_argument('--no-graph-check', action='store_true',
-                        help='skip re-flying the recorded references offline in the analysis')
-    parser.add_argument('--no-estimators', action='store_true',
-                        help='skip the eq24/eq29/eq30 comparison figure')
+    add_analysis_options(parser)
     parser.add_argument('--timeout', type=_positive(float), default=30.0,
                         help='seconds to wait for any one graph event (default 30)')
     return parser
@@ -124,7 +122,6 @@ def sweep_mus(args) -> np.ndarray:
 
 def run_offline(args, mus: np.ndarray, out: pathlib.Path) -> dict:
     """The offline study and its analysis."""
-    from analysis.analyze_cli import analyse
     settings = StudySettings(poles=tuple(args.poles), mus=tuple(mus), search_tol=args.search_tol,
                              optimal=not args.no_optimal)
     if args.no_search:
@@ -232,7 +229,6 @@ def run_graph(args, mus: np.ndarray, out: pathlib.Path) -> dict:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from analysis.analyze_cli import analyse
     from analysis.bag_reader import read_bag
     from analysis.study_driver import StudyDriver
     config = _config_path()

@@ -11,7 +11,9 @@ import functools
 import math
 
 from altitude_lqr.gains import gains_from_poles
+from altitude_lqr.reference import ReferenceSamples
 import numpy as np
+from pareto_planner.reference import interpolation_matrix
 
 from altitude_lqr import control_laws
 from analysis.flight_record import FlightRecord
@@ -62,8 +64,6 @@ def _knot_fit(t_bytes: bytes, knots: int, horizon: float) -> tuple[np.ndarray, n
     t = np.frombuffer(t_bytes, dtype=float)
     n = int(knots)
     h = float(horizon) / n
-    seg = np.clip(np.floor(t / h + 1e-9).astype(int), 0, n - 1)
-    s = t - seg * h
     # y_j = y_0 + h * sum_{i<j} (v_i + v_{i+1}) / 2 (trapezoid on y' = v, Eq. 27)
     cum = np.zeros((n + 1, n + 2))
     cum[:, 0] = 1.0
@@ -71,10 +71,10 @@ def _knot_fit(t_bytes: bytes, knots: int, horizon: float) -> tuple[np.ndarray, n
         cum[j, 1:] = cum[j - 1, 1:]
         cum[j, j] += 0.5 * h
         cum[j, j + 1] += 0.5 * h
-    design = cum[seg].copy()
-    rows = np.arange(t.size)
-    design[rows, 1 + seg] += s - s * s / (2.0 * h)
-    design[rows, 2 + seg] += s * s / (2.0 * h)
+    # the planner's interpolation (quadratic between knots), in the unknowns (y_0, v)
+    s = interpolation_matrix(t, n, h)
+    design = s[:, :n + 1] @ cum
+    design[:, 1:] += s[:, n + 1:2 * (n + 1)]
     return np.linalg.pinv(design), cum
 
 
@@ -102,15 +102,11 @@ def knot_profile_from_samples(t: np.ndarray, z: np.ndarray, knots: int,
 
 
 def _reference_at(record: FlightRecord) -> tuple[np.ndarray, list[str]]:
-    """Reference samples at the state stamps (exact stamp match, else linear interpolation)."""
-    problems = []
-    idx = np.searchsorted(record.reference_t_ns, record.t_ns)
-    idx_c = np.clip(idx, 0, record.reference_t_ns.size - 1)
-    if np.array_equal(record.reference_t_ns[idx_c], record.t_ns):
-        return record.reference_z[idx_c], problems
-    problems.append('state stamps not all on reference stamps: reference interpolated')
-    return np.interp(record.t_ns.astype(float), record.reference_t_ns.astype(float),
-                     record.reference_z), problems
+    """Reference samples at the state stamps, looked up as the controller node does."""
+    ref, exact = ReferenceSamples(record.reference_t_ns, record.reference_z).sample_many(
+        record.t_ns)
+    return ref, [] if exact else ['state stamps not all on reference stamps: '
+                                  'reference interpolated']
 
 
 def flight_metrics(record: FlightRecord) -> FlightMetrics:

@@ -3,7 +3,7 @@
 Shared by the planner node and the ``plan`` CLI, so both refuse the same bad inputs with the
 same reasons. Pure: no rclpy.
 """
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 import math
 
 from altitude_lqr.gains import validate_poles
@@ -74,10 +74,6 @@ class PlanSettings:
                             ('error_weight', weight), ('sample_rate', rate),
                             ('problem', problem)):
             object.__setattr__(self, name, value)
-
-    def with_changes(self, **changes) -> 'PlanSettings':
-        """A validated copy with some settings changed (ValueError names a bad one)."""
-        return replace(self, **changes)
 
 
 @dataclass

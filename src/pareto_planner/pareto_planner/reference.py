@@ -27,7 +27,13 @@ def sample_matrix(problem: DesignProblem, rate_hz: float = 1000.0
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Return sample times t and the matrix S with ``reference(t) = S @ [y; v; a]``."""
     t = sample_times(problem.horizon, rate_hz)
-    n, h = problem.knots, problem.step
+    return t, interpolation_matrix(t, problem.knots, problem.step)
+
+
+def interpolation_matrix(t: np.ndarray, knots: int, h: float) -> np.ndarray:
+    """Matrix S with ``y(t) = S @ [y; v; a]`` at the times t (quadratic between knots)."""
+    t = np.asarray(t, dtype=float)
+    n = int(knots)
     n1 = n + 1
     # segment of each sample; a sample on a knot (to round-off) takes the knot value itself
     seg = np.clip(np.floor(t / h + 1e-9).astype(int), 0, n)
@@ -40,7 +46,7 @@ def sample_matrix(problem: DesignProblem, rate_hz: float = 1000.0
     s[rows, n1 + seg] = tau - quad
     inner = seg < n
     s[rows[inner], n1 + seg[inner] + 1] = quad[inner]
-    return t, s
+    return s
 
 
 def reference_samples(design: Design, rate_hz: float = 1000.0) -> tuple[np.ndarray, np.ndarray]:

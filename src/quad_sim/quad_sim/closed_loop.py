@@ -60,23 +60,14 @@ def simulate(reference: np.ndarray, control: ControlLaw, dt: float = plant.DT,
     acc = np.empty((steps, batch, 3))
     state[0] = plant.initial_state((batch,)) if x0 is None else x0
     ref_by_step = np.ascontiguousarray(ref.T)
-    if batch == 1:
-        # one flight: the single-state path (state (6,), float reference sample), as the nodes
-        # call the same functions; several times faster than 1-row arrays
-        samples_1 = ref_by_step[:, 0].tolist()
-        rows = state[:, 0]
-        for k in range(steps):
-            current = rows[k]
-            u1, u2 = control(current, samples_1[k])
-            rows[k + 1], acc[k] = plant.step(current, u1, u2, dt, params)
-            thrust[k, :, 0] = u1
-            thrust[k, :, 1] = u2
-    else:
-        for k in range(steps):
-            current = state[k]
-            u1, u2 = control(current, ref_by_step[k])
-            state[k + 1], acc[k] = plant.step(current, u1, u2, dt, params)
-            thrust[k, :, 0] = u1
-            thrust[k, :, 1] = u2
+    # one flight: the single-state path (state (6,), float reference sample), as the nodes
+    # call the same functions; several times faster than 1-row arrays
+    rows, ref_k = ((state[:, 0], ref_by_step[:, 0].tolist()) if batch == 1
+                   else (state, ref_by_step))
+    for k in range(steps):
+        u1, u2 = control(rows[k], ref_k[k])
+        rows[k + 1], acc[k] = plant.step(rows[k], u1, u2, dt, params)
+        thrust[k, :, 0] = u1
+        thrust[k, :, 1] = u2
     return ClosedLoopResult(np.arange(samples) * dt, ref, state.transpose(1, 0, 2),
                             thrust.transpose(1, 0, 2), acc.transpose(1, 0, 2), dt)

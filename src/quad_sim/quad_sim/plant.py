@@ -157,12 +157,3 @@ def _step_single(state: np.ndarray, u1: float, u2: float, dt: float,
                     q + qd * dt + half * qdd, xd + dt * ax_vel, yd + dt * ay_vel, qd + dt * qdd])
     return nxt, np.array([-math.sin(q) * tpm, math.cos(q) * tpm - g, qdd])
 
-
-def altitude_zoh_matrices(dt: float = DT) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold discretisation of the altitude channel, Eq. (12) at q = 0.
-
-    ``[y, ydot]+ = Ad @ [y, ydot] + Bd * yddot`` with yddot held over the step.
-    """
-    ad = np.array([[1.0, dt], [0.0, 1.0]])
-    bd = np.array([0.5 * dt * dt, dt])
-    return ad, bd
