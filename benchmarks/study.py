@@ -9,8 +9,9 @@
     1 ms zero-order-hold step of Eqs. (7)-(9) for each flight, its own cost and error code.
     It is timed on ``--baseline-flights`` flights spread over the pole pairs and the sweep;
     the full-study baseline time is that per-flight time times the flights the baseline
-    study needs (sweep + a scipy bounded-Brent search to 1e-6 in log mu, counted on the
-    engine; the closed-loop optimum is beyond the paper and not in the baseline). ``--full``
+    study needs (sweep + the scipy bounded-Brent search to 1e-6 in log mu that the engine
+    itself runs, same evaluation count; the closed-loop optimum is beyond the paper and not
+    in the baseline). ``--full``
     times every sweep flight of the baseline. Engine runs and baseline flights alternate in
     one run, so both see the same machine load; both numbers are compared flight by flight.
 (c) optionally (``--graph``) the full study through the live graph (``experiment``):
@@ -31,7 +32,6 @@ import time
 import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import minimize_scalar
 
 M, D, G, DT = 0.54, 0.12164, 9.81, 1e-3
 
@@ -91,13 +91,6 @@ def baseline_fly(y: np.ndarray, v: np.ndarray, poles: tuple) -> tuple[float, flo
     return cost, float(DT * (err.sum() - 0.5 * (err[0] + err[-1])))
 
 
-def brent_evaluations(cost_of_log_mu, bracket: tuple, tol: float) -> int:
-    """Number of evaluations the baseline's bounded scalar search needs."""
-    res = minimize_scalar(cost_of_log_mu, bounds=bracket, method='bounded',
-                          options={'xatol': tol, 'maxiter': 500})
-    return int(res.nfev)
-
-
 def run_graph(out: pathlib.Path) -> dict:
     from quad_sim.graph_launch import executable
     start = time.perf_counter()
@@ -121,7 +114,6 @@ def main() -> int:
                         help='also run the full study through the live graph')
     args = parser.parse_args()
     from analysis.frontier import flight_metrics
-    from pareto_planner.reference import reference_samples
 
     from analysis import offline_study
 
@@ -131,8 +123,9 @@ def main() -> int:
     # the planner core's set-up of the four designers (CasADi formulation, null space, pencil)
     offline_study._designer.cache_clear()
     start = time.perf_counter()
-    for poles in offline_study.STUDY_POLES:
-        offline_study.designer_for(poles, offline_study.StudySettings())
+    with offline_study.single_thread_blas():      # as inside run_offline_study
+        for poles in offline_study.STUDY_POLES:
+            offline_study.designer_for(poles, offline_study.StudySettings())
     setup_s = time.perf_counter() - start
     settings = offline_study.StudySettings()
     sweep = settings.sweep_mus()
@@ -141,7 +134,9 @@ def main() -> int:
         idx = np.linspace(0, len(keys) - 1, args.baseline_flights).round().astype(int)
         keys = [keys[i] for i in idx]
     # warm engine runs and baseline flights alternate, so both see the same machine load
-    warm, warm_plain, base_t, base_out = [], [], [], []
+    # (each baseline flight is timed with the default BLAS threads and with one thread, as
+    # the engine runs; the faster median is the baseline, so the speed-up is not flattered)
+    warm, warm_plain, base_t, base_t1, base_out = [], [], [], [], []
     chunks = np.array_split(np.arange(len(keys)), args.repeats)
     for chunk in chunks:
         start = time.perf_counter()
@@ -156,20 +151,15 @@ def main() -> int:
             y, v = baseline_design(mu, max(poles))
             base_out.append(baseline_fly(y, v, poles))
             base_t.append(time.perf_counter() - start)
+            with offline_study.single_thread_blas():
+                start = time.perf_counter()
+                baseline_fly(*baseline_design(mu, max(poles)), poles)
+                base_t1.append(time.perf_counter() - start)
     warm_s, plain_s = float(np.median(warm)), float(np.median(warm_plain))
     metrics = [flight_metrics(r) for r in run.records]
-    # flights the baseline study needs: sweep + Brent search to 1e-6 (counted on the engine)
-    search_evals = {}
-    for poles in settings.poles:
-        designer = offline_study.designer_for(poles, settings)
-        costs = np.array([m.actual_J for m in metrics if m.poles == poles
-                          and m.mu is not None][:sweep.size])
-
-        def cost(log_mu, designer=designer, poles=poles):
-            _, z = reference_samples(designer.solve(math.exp(log_mu)))
-            return float(offline_study.fly_references(z[None], [poles]).cost[0])
-        search_evals[poles] = brent_evaluations(
-            cost, offline_study.bracket_around_best(sweep, costs), settings.search_tol)
+    # flights the baseline study needs: the sweep plus the bounded-Brent search to 1e-6 in
+    # log mu, which is the engine's own search (offline_study.search_best_mu); counted there
+    search_evals = dict(run.evaluations)
     baseline_count = sum(sweep.size + n for n in search_evals.values())
 
     # baseline numbers against the engine's for the same (poles, mu)
@@ -179,7 +169,9 @@ def main() -> int:
         ref = by_key[(poles, mu)]
         rel_j.append(abs(j - ref.actual_J) / ref.actual_J)
         rel_e.append(abs(e - ref.actual_E) / ref.actual_E)
-    per_flight = float(np.median(base_t))
+    per_flight_threads = {'default': float(np.median(base_t)),
+                          'one_thread': float(np.median(base_t1))}
+    per_flight = min(per_flight_threads.values())
     baseline_s = per_flight * baseline_count
     result = {
         'engine_cold_s': engine_s, 'designer_setup_s': setup_s,
@@ -187,6 +179,7 @@ def main() -> int:
         'engine_warm_without_optimum_s': plain_s,
         'engine_flights': len(run.records),
         'baseline_flights_timed': len(keys), 'baseline_s_per_flight': per_flight,
+        'baseline_s_per_flight_by_blas_threads': per_flight_threads,
         'baseline_study_flights': baseline_count, 'baseline_search_evals': {
             str(k): v for k, v in search_evals.items()},
         'baseline_study_s': baseline_s, 'speedup_cold': baseline_s / engine_s,
@@ -198,7 +191,9 @@ def main() -> int:
           f'designer set-up {setup_s:.3f} s; warm {warm_s:.3f} s with the optimum, '
           f'{plain_s:.3f} s without (median of {args.repeats}); {len(run.records)} flights')
     print(f'baseline (Opti+ipopt per mu, solve_ivp per flight): {per_flight:.3f} s per '
-          f'flight x {baseline_count} flights = {baseline_s:.1f} s')
+          f'flight x {baseline_count} flights = {baseline_s:.1f} s (per flight '
+          f'{per_flight_threads["default"]:.3f} s default BLAS threads, '
+          f'{per_flight_threads["one_thread"]:.3f} s one thread; the faster is used)')
     print(f'speed-up (same work as the baseline): {result["speedup_warm_same_work"]:.0f}x '
           f'warm, {result["speedup_setup_plus_study"]:.0f}x incl. designer set-up, '
           f'{result["speedup_cold"]:.0f}x cold first run; same numbers: max relative difference '

@@ -150,7 +150,6 @@ class Progress:
 
 def fly_controller(driver, poles, mus, args, progress: Progress) -> list:
     """Sweep, best-mu search and closed-loop-optimal flight of one pole pair (graph)."""
-    from scipy.optimize import minimize_scalar
     flown = []
     costs = []
     for mu in mus:
@@ -161,22 +160,18 @@ def fly_controller(driver, poles, mus, args, progress: Progress) -> list:
         progress.step(f'poles {poles} mu {mu:.6g}: actual cost {f.metrics.actual_J:.9g}, '
                       f'error {f.metrics.actual_E:.6g}')
     if not args.no_search and len(mus) > 1:
-        lo, hi = offline_study.bracket_around_best(np.asarray(mus), np.asarray(costs))
-        cache = {}
-
-        def cost(log_mu: float) -> float:
-            mu = math.exp(log_mu)
-            if mu not in cache:
-                driver.configure(poles, mu=mu)
-                f = driver.fly()
-                flown.append(f)
-                cache[mu] = f.metrics.actual_J
-                progress.step(f'poles {poles} search mu {mu:.9g}: actual cost '
-                              f'{f.metrics.actual_J:.12g}', more=1)
-            return cache[mu]
-        res = minimize_scalar(cost, bounds=(lo, hi), method='bounded',
-                              options={'xatol': args.search_tol, 'maxiter': 200})
-        print(f'poles {poles}: best mu {math.exp(res.x):.9g} after {len(cache)} search flights',
+        def cost(mu: float) -> float:
+            driver.configure(poles, mu=mu)
+            f = driver.fly()
+            flown.append(f)
+            progress.step(f'poles {poles} search mu {mu:.9g}: actual cost '
+                          f'{f.metrics.actual_J:.12g}', more=1)
+            return f.metrics.actual_J
+        searched = offline_study.search_best_mu(
+            cost, offline_study.bracket_around_best(np.asarray(mus), np.asarray(costs)),
+            args.search_tol)
+        best = min(searched, key=searched.get) if searched else math.nan
+        print(f'poles {poles}: best mu {best:.9g} after {len(searched)} search flights',
               flush=True)
     if not args.no_optimal:
         driver.configure(poles, design='closed_loop_optimal')

@@ -2,8 +2,9 @@
 
 For every pole pair: the mu sweep (Eq. 23 by the planner core), all references flown in one
 batch through :func:`quad_sim.closed_loop.simulate` with the controller's own law
-(:func:`altitude_lqr.control_laws.rotor_thrusts`, Eqs. 13-16), the best mu refined by a
-bounded, batched scalar search in log mu, then the closed-loop-optimal reference. Every
+(:func:`altitude_lqr.control_laws.rotor_thrusts`, Eqs. 13-16), the best mu refined by the
+same bounded scalar search in log mu as the graph's (candidates costed by superposition of
+simulator flights), then the refined best and the closed-loop-optimal reference flown. Every
 flight is handed back as a :class:`~analysis.flight_record.FlightRecord`, the same record
 the bag reader produces, so the offline and the recorded study share one analysis.
 """
@@ -12,18 +13,25 @@ from dataclasses import dataclass, field
 import functools
 import math
 import time
+from typing import Callable
 
 from altitude_lqr.gains import AltitudeGains, gains_from_poles
 import numpy as np
-from pareto_planner.closed_loop_optimal import closed_loop_optimal
+from pareto_planner.closed_loop_optimal import (
+    ClosedLoopResponse,
+    basis_references,
+    closed_loop_optimal,
+)
 from pareto_planner.collocation import Design, DesignProblem, TrajectoryDesigner
 from pareto_planner.reference import sample_matrix
 from pareto_planner.sweep import default_mus
+from scipy.optimize import minimize_scalar
+from threadpoolctl import threadpool_limits
 
 from altitude_lqr import control_laws
 from analysis.flight_record import FlightRecord
 from analysis.frontier import CLOSED_LOOP_OPTIMAL, WEIGHTED_SUM
-from quad_sim import closed_loop, interface, plant, tracking
+from quad_sim import closed_loop, flight, plant, tracking
 
 #: The study's four eigenvalue pairs (experiment spec).
 STUDY_POLES = ((-10.0, -100.0), (-20.0, -200.0), (-30.0, -300.0), (-50.0, -500.0))
@@ -37,7 +45,6 @@ class StudySettings:
     poles: tuple = STUDY_POLES
     mus: tuple | None = None          # None: pareto_planner.sweep.default_mus()
     search_tol: float = 1e-6          # relative precision of the best mu
-    search_points: int = 24           # evaluations per batched search round (24: fastest measured)
     estimator: str = 'eq29'
     knots: int = 60
     horizon: float = 1.0
@@ -149,8 +156,7 @@ def _record(design: Design, poles: tuple, flight_id: int, reference: np.ndarray,
             state: np.ndarray, thrust: np.ndarray, rate_hz: float,
             bag: str = 'offline') -> FlightRecord:
     """The FlightRecord of one offline flight (samples at k / rate_hz, as the graph's)."""
-    t_ns = np.array([interface.step_ns(k, 1.0 / rate_hz) for k in range(reference.size)],
-                    dtype=np.int64)
+    t_ns = flight.step_times_ns(reference.size, 1.0 / rate_hz)
     return FlightRecord(flight_id=flight_id, bag=bag,
                         design=design_values(design, poles, flight_id, rate_hz),
                         poles=tuple(poles), reference_t_ns=t_ns.copy(), reference_z=reference,
@@ -166,92 +172,102 @@ def bracket_around_best(mus: np.ndarray, costs: np.ndarray) -> tuple[float, floa
     return math.log(lo), math.log(hi)
 
 
-def refine_best_mu(designers: list[TrajectoryDesigner], poles: list[tuple],
-                   brackets: list[tuple[float, float]], start: list[tuple[float, float]],
-                   tol: float, points: int = 48, rate_hz: float = RATE_HZ,
-                   flown: dict | None = None) -> tuple[list[float], int]:
-    """Bounded scalar search of the least actual cost in log mu, all controllers batched.
+def search_best_mu(cost_of_mu: Callable[[float], float], bracket: tuple[float, float],
+                   tol: float, maxiter: int = 200) -> dict[float, float]:
+    """Bounded scalar search (scipy's bounded Brent) of the least actual cost in log mu.
 
-    Each round flies ``points`` interior points of every bracket in one batch and shrinks the
-    bracket to the two neighbours of the round's best, until the bracket spans at most
-    ``tol`` in log mu (a relative precision ``tol`` in mu). ``start`` holds each controller's
-    best (cost, mu) so far. Returns the best mu per controller and the number of flights.
-    If ``flown`` is a dict, it receives per controller index the best flight the search flew
-    itself, ``(design, reference, state, thrust)``, so it need not be flown again.
+    ``bracket`` is in log mu; the search stops when it has located the minimum to ``tol`` in
+    log mu, i.e. to ``tol`` relative in mu. Each mu is evaluated once; returns every
+    evaluated mu with its cost. The graph (every evaluation a flight) and the offline study
+    (every evaluation a superposition of simulator flights) run this same search.
     """
-    best = list(start)
-    brackets = list(brackets)
-    flights = 0
-    while max(hi - lo for lo, hi in brackets) > tol:
-        grids = [np.linspace(lo, hi, points + 2) for lo, hi in brackets]
-        designs, rows, spans = [], [], []
-        for c, grid in enumerate(grids):
-            ds = designers[c].sweep(np.exp(grid[1:-1]))
-            spans.append((len(designs), len(ds)))
-            designs += ds
-            rows += [poles[c]] * len(ds)
-        refs = sample_designs(designs, rate_hz)[1]
-        result = fly_references(refs, rows, 1.0 / rate_hz)
-        costs = result.cost
-        flights += len(designs)
-        for c, (first, count) in enumerate(spans):
-            j = first + int(np.argmin(costs[first:first + count]))
-            if costs[j] < best[c][0]:
-                best[c] = (float(costs[j]), float(designs[j].mu))
-                if flown is not None:
-                    flown[c] = (designs[j], refs[j].copy(), result.state[j].copy(),
-                                result.thrust[j].copy())
-            log_mu = math.log(designs[j].mu)
-            grid = grids[c]
-            k = int(np.clip(np.argmin(np.abs(grid - log_mu)), 1, grid.size - 2))
-            brackets[c] = (grid[k - 1], grid[k + 1])
-    return [mu for _, mu in best], flights
+    lo, hi = bracket
+    evaluated: dict[float, float] = {}
+    if not hi - lo > tol:
+        return evaluated
+
+    def cost(log_mu: float) -> float:
+        mu = math.exp(log_mu)
+        if mu not in evaluated:
+            evaluated[mu] = float(cost_of_mu(mu))
+        return evaluated[mu]
+    minimize_scalar(cost, bounds=(lo, hi), method='bounded',
+                    options={'xatol': tol, 'maxiter': maxiter})
+    return evaluated
+
+
+def single_thread_blas() -> threadpool_limits:
+    """Context in which BLAS/LAPACK run on one thread (the engine's matrices are small).
+
+    On the 2-core development machine one thread made the designer set-up about 2x and the
+    study about 1.1-1.5x faster, and both far steadier under load (docs/performance.md).
+    """
+    return threadpool_limits(limits=1, user_api='blas')
 
 
 def run_offline_study(settings: StudySettings = StudySettings()) -> StudyRun:
-    """The whole study offline: sweep, refined best mu, closed-loop-optimal reference."""
+    """The whole study offline: sweep, refined best mu, closed-loop-optimal reference.
+
+    Two batches of the simulator: (1) the sweep's references together with each controller's
+    basis references (:func:`pareto_planner.closed_loop_optimal.basis_references`); (2) the
+    refined best and the closed-loop-optimal reference of every controller. Between them the
+    best-mu search evaluates the actual cost of each candidate by superposition of the basis
+    flights around the sweep's best flight
+    (:class:`~pareto_planner.closed_loop_optimal.ClosedLoopResponse`; within the round-off of
+    a direct flight, about 5e-15 relative), with the same bounded search the graph runs.
+    All of it runs with single-threaded BLAS (:func:`single_thread_blas`).
+    """
+    with single_thread_blas():
+        return _run_offline_study(settings)
+
+
+def _run_offline_study(settings: StudySettings) -> StudyRun:
     start = time.perf_counter()
+    dt = 1.0 / settings.rate_hz
     poles = [tuple(float(v) for v in p) for p in settings.poles]
     mus = settings.sweep_mus()
     designers = [designer_for(p, settings) for p in poles]
-    problems = [d.problem for d in designers]
     designs, rows = [], []
     for c, designer in enumerate(designers):
         ds = designer.sweep(mus)
         designs += ds
         rows += [poles[c]] * len(ds)
-    records = fly_designs(designs, rows, settings.rate_hz)
-    costs = _costs(records, 1.0 / settings.rate_hz).reshape(len(poles), mus.size)
-    brackets = [bracket_around_best(mus, costs[c]) for c in range(len(poles))]
-    initial = [(float(costs[c].min()), float(mus[int(np.argmin(costs[c]))]))
-               for c in range(len(poles))]
-    flown: dict = {}
-    best, flights = refine_best_mu(designers, poles, brackets, initial, settings.search_tol,
-                                   settings.search_points, settings.rate_hz, flown)
-    # the refined best was flown by the search itself (same batch math): record that flight
-    for c in sorted(flown):
-        design, ref, state, thrust = flown[c]
-        records.append(_record(design, poles[c], len(records), ref, state, thrust,
-                               settings.rate_hz))
-    missing = [c for c in range(len(poles)) if c not in flown]   # the sweep's best stood
-    extra = [designers[c].solve(best[c]) for c in missing]
-    extra_rows = [poles[c] for c in missing]
+    _, sweep_refs = sample_designs(designs, settings.rate_hz)
+    bases = [basis_references(d.problem, settings.rate_hz) for d in designers]
+    flown = fly_references(np.vstack([sweep_refs] + [b.references for b in bases]),
+                           rows + [p for c, p in enumerate(poles)
+                                   for _ in range(bases[c].references.shape[0])], dt)
+    n = len(designs)
+    records = [_record(d, rows[i], i, sweep_refs[i], flown.state[i], flown.thrust[i],
+                       settings.rate_hz) for i, d in enumerate(designs)]
+    costs = tracking.actual_cost(flown.acc[:n], dt).reshape(len(poles), mus.size)
+    responses, first = [], n
+    for basis in bases:
+        rows_c = slice(first, first + basis.references.shape[0])
+        responses.append(ClosedLoopResponse.from_flights(basis, flown.acc[rows_c],
+                                                         flown.state[rows_c], dt))
+        first = rows_c.stop
+    best, evaluations = [], {}
+    for c, designer in enumerate(designers):
+        evaluated = {float(m): float(j) for m, j in zip(mus, costs[c], strict=True)}
+        i = c * mus.size + int(np.argmin(costs[c]))      # the sweep's best flight
+        responses[c] = responses[c].rebased(designs[i].z, flown.acc[i], flown.state[i])
+        searched = search_best_mu(
+            lambda mu, d=designer, r=responses[c]: float(r.cost(d.solve(mu).z)),
+            bracket_around_best(mus, costs[c]), settings.search_tol)
+        evaluations[poles[c]] = len(searched)
+        evaluated.update(searched)
+        best.append(min(evaluated, key=evaluated.get))
+    extra = [designers[c].solve(best[c]) for c in range(len(poles))]
+    extra_rows = list(poles)
     if settings.optimal:
-        extra += [closed_loop_optimal(problems[c], poles[c], rate_hz=settings.rate_hz,
-                                      designer=designers[c]) for c in range(len(poles))]
+        extra += [closed_loop_optimal(designers[c].problem, poles[c], rate_hz=settings.rate_hz,
+                                      designer=designers[c], response=responses[c])
+                  for c in range(len(poles))]
         extra_rows += list(poles)
     records += fly_designs(extra, extra_rows, settings.rate_hz, first_id=len(records))
     return StudyRun(records=records, best_mu=dict(zip(poles, best, strict=True)),
-                    evaluations={p: flights // len(poles) for p in poles},
-                    seconds=time.perf_counter() - start)
-
-
-def _costs(records: list[FlightRecord], dt: float) -> np.ndarray:
-    """Actual cost of each record (Eq. 11 on the plant's accelerations under its thrust)."""
-    state = np.stack([r.state[:-1] for r in records])
-    thrust = np.stack([r.thrust for r in records])
-    acc = plant.accelerations(state, thrust[..., 0], thrust[..., 1])
-    return tracking.actual_cost(acc, dt)
+                    evaluations=evaluations, seconds=time.perf_counter() - start)
 
 
 def estimator_comparison(poles: tuple, settings: StudySettings) -> dict:

@@ -59,17 +59,47 @@ def test_best_mu_is_a_refined_local_minimum(study):
         assert run.evaluations[poles] > 0
 
 
-def test_refinement_precision_in_mu():
-    # a bracket of 0.6 in log mu shrinks to 1e-6 relative: the two searches below with tol
-    # 1e-6 and 1e-8 agree on mu to better than 2e-6 relative
+def test_search_precision_in_mu_on_flown_costs():
+    # the search on directly flown costs: from a bracket of 1.4 in log mu, tol 1e-6 and 1e-8
+    # agree on the best mu to better than 2e-6 relative
     settings = offline_study.StudySettings(poles=(POLES[0],))
-    designer = offline_study.designer_for(POLES[0], settings)
-    lo, hi = math.log(1000.0), math.log(4000.0)
-    coarse, _ = offline_study.refine_best_mu([designer], [POLES[0]], [(lo, hi)],
-                                             [(math.inf, 2000.0)], 1e-6)
-    fine, _ = offline_study.refine_best_mu([designer], [POLES[0]], [(lo, hi)],
-                                           [(math.inf, 2000.0)], 1e-8)
-    assert abs(coarse[0] / fine[0] - 1.0) < 2e-6
+    bracket = (math.log(1000.0), math.log(4000.0))
+    found = []
+    for tol in (1e-6, 1e-8):
+        costs = offline_study.search_best_mu(lambda mu: _cost(POLES[0], settings, mu),
+                                             bracket, tol)
+        found.append(min(costs, key=costs.get))
+    assert abs(found[0] / found[1] - 1.0) < 2e-6
+    assert all(1000.0 < mu < 4000.0 for mu in found)
+
+
+def test_search_locates_a_known_minimum_and_evaluates_each_mu_once():
+    calls = []
+
+    def cost(mu):
+        calls.append(mu)
+        return (math.log(mu) - 2.0) ** 2
+    costs = offline_study.search_best_mu(cost, (0.0, 5.0), 1e-7)
+    best = min(costs, key=costs.get)
+    assert abs(math.log(best) - 2.0) < 1e-6
+    assert len(calls) == len(set(calls)) == len(costs)
+    assert offline_study.search_best_mu(cost, (1.0, 1.0 + 1e-9), 1e-6) == {}
+
+
+def test_offline_search_matches_a_search_on_flown_costs(study):
+    # the study's search costs candidates by superposition around the sweep's best flight;
+    # the same search on flights straight through the simulator finds the same best mu. At
+    # this (flattest) pair the cost changes by ~4e-13 over 1e-6 in mu, the round-off of one
+    # flight, so the two searches may part in the last steps: they agree to a few 1e-6.
+    settings, run = study
+    poles = POLES[1]
+    grid = settings.sweep_mus()
+    sweep = [r for r in run.records if r.poles == poles][:grid.size]
+    costs = np.array([flight_metrics(r).actual_J for r in sweep])
+    flown = offline_study.search_best_mu(lambda mu: _cost(poles, settings, mu),
+                                         offline_study.bracket_around_best(grid, costs),
+                                         settings.search_tol)
+    assert abs(min(flown, key=flown.get) / run.best_mu[poles] - 1.0) < 3e-6
 
 
 def test_results_and_optimal_reference(study):

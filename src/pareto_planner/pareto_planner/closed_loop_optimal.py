@@ -1,52 +1,173 @@
-"""Beyond the paper: the reference that minimises the cost the vehicle actually flies.
+"""Beyond the paper: the closed loop's response to a design, and the reference that minimises it.
 
 With x = q = 0 the closed loop of Eq. (13) with 1 kHz zero-order hold is linear in the
 reference samples, which are linear in the knot variables (reference.py). Flying the zero
-reference and one basis reference per knot variable in one batch through
-``quad_sim.closed_loop.simulate`` gives, exactly to round-off, the accelerations and the flown
-altitude as affine functions of z. The actual cost (sum of dt*acc^2, quad_sim.tracking) plus
-``error_weight`` times the actual error (trapezoid over the samples, Eq. 31) is then a
-quadratic in z, minimised on the same constraints as Eq. (23).
+reference and one basis reference per knot variable the samples depend on, through
+``quad_sim.closed_loop.simulate``, gives exactly to round-off the accelerations and the flown
+altitude as affine functions of z (:class:`ClosedLoopResponse`). The actual cost (sum of
+dt*acc^2, quad_sim.tracking) of any design is then one matrix product away (superposition of
+simulator flights, 5e-14 relative to a direct flight), and the cost plus ``error_weight``
+times the actual error (trapezoid over the samples, Eq. 31) is a quadratic in z, minimised on
+the same constraints as Eq. (23) for the closed-loop-optimal reference.
 """
+import dataclasses
+from dataclasses import dataclass
+
 from altitude_lqr.control_laws import rotor_thrusts
 from altitude_lqr.gains import gains_from_poles
 import numpy as np
-from quad_sim.tracking import trapezoid_weights
+from quad_sim.tracking import actual_cost, actual_error, trapezoid_weights
 
 from pareto_planner.collocation import Design, DesignProblem, TrajectoryDesigner
 from pareto_planner.reference import sample_matrix
 from quad_sim import closed_loop, plant
 
 
+def _check_error_weight(error_weight: float) -> None:
+    if not (np.isfinite(error_weight) and error_weight >= 0.0):
+        raise ValueError(f'error_weight must be finite and >= 0, got {error_weight!r}')
+
+
+@dataclass(frozen=True)
+class BasisReferences:
+    """References whose flights span a problem's closed-loop response (row 0: zero reference)."""
+
+    sample: np.ndarray     # (K+1, n): reference samples = sample @ z
+    columns: np.ndarray    # knot variables the samples depend on (non-zero columns of sample)
+    references: np.ndarray  # (1 + len(columns), K+1): zero, then sample[:, j] per column j
+
+
+def _check_level(acc: np.ndarray, state: np.ndarray) -> None:
+    """Refuse flights that left level flight: superposition needs the linear closed loop."""
+    if (np.count_nonzero(acc[..., 0]) or np.count_nonzero(acc[..., 2])
+            or np.count_nonzero(state[..., plant.Q]) or np.count_nonzero(state[..., plant.X])):
+        raise ValueError('the flights left level flight (x or q not zero): the closed loop is '
+                         'not linear in the reference and superposition does not hold')
+
+
+def basis_references(problem: DesignProblem, rate_hz: float = 1000.0) -> BasisReferences:
+    """The zero reference and the samples of each unit knot vector the samples depend on."""
+    _, s = sample_matrix(problem, rate_hz)
+    columns = np.flatnonzero(np.any(s != 0.0, axis=0))
+    return BasisReferences(s, columns, np.vstack([np.zeros(s.shape[0]), s[:, columns].T]))
+
+
+@dataclass(frozen=True)
+class ClosedLoopResponse:
+    """Accelerations and flown altitude of one controller as affine functions of the knots z.
+
+    ``yddot(z) = acc_base + G (z - z_base)[columns]`` and likewise the altitude, by
+    superposition of the basis flights; the level closed loop is linear and xddot = qddot = 0,
+    which :meth:`from_flights` checks. The base is the zero reference; :meth:`rebased` moves
+    it to a design flown directly, which keeps the round-off of candidates near that design
+    at the level of a direct flight (the unit-knot basis sums large, cancelling responses).
+    """
+
+    dt: float
+    basis: BasisReferences
+    g_acc: np.ndarray      # (K, m) response of yddot to each basis column
+    g_alt: np.ndarray      # (K+1, m) response of the altitude to each basis column
+    acc0: np.ndarray       # (K,) yddot flown on the zero reference
+    alt0: np.ndarray       # (K+1,) altitude flown on the zero reference
+    z_base: np.ndarray     # (n,) knots of the base flight
+    acc_base: np.ndarray   # (K,) yddot flown on the base
+    alt_base: np.ndarray   # (K+1,) altitude flown on the base
+
+    @classmethod
+    def from_flights(cls, basis: BasisReferences, acc: np.ndarray, state: np.ndarray,
+                     dt: float) -> 'ClosedLoopResponse':
+        """Build it from the flights of ``basis.references`` (acc (R, K, 3), state (R, K+1, 6))."""
+        _check_level(acc, state)
+        ydd = acc[..., 1]
+        alt = state[..., plant.Y]
+        return cls(dt=float(dt), basis=basis, g_acc=(ydd[1:] - ydd[0]).T,
+                   g_alt=(alt[1:] - alt[0]).T, acc0=ydd[0], alt0=alt[0],
+                   z_base=np.zeros(basis.sample.shape[1]), acc_base=ydd[0], alt_base=alt[0])
+
+    def rebased(self, z: np.ndarray, acc: np.ndarray, state: np.ndarray
+                ) -> 'ClosedLoopResponse':
+        """The same response around the direct flight of knots z: acc (K, 3), state (K+1, 6)."""
+        _check_level(acc, state)
+        return dataclasses.replace(self, z_base=np.asarray(z, dtype=float).copy(),
+                                   acc_base=np.asarray(acc, dtype=float)[..., 1],
+                                   alt_base=np.asarray(state, dtype=float)[..., plant.Y])
+
+    def _delta(self, z: np.ndarray) -> np.ndarray:
+        return (np.asarray(z, dtype=float) - self.z_base)[..., self.basis.columns]
+
+    def accelerations(self, z: np.ndarray) -> np.ndarray:
+        """Accelerations flown on the reference of knots z (n,) or (B, n): (..., K, 3)."""
+        ydd = self.acc_base + self._delta(z) @ self.g_acc.T
+        acc = np.zeros(ydd.shape + (3,))
+        acc[..., 1] = ydd
+        return acc
+
+    def altitude(self, z: np.ndarray) -> np.ndarray:
+        """Altitude flown at the samples on the reference of knots z: (..., K+1)."""
+        return self.alt_base + self._delta(z) @ self.g_alt.T
+
+    def cost(self, z: np.ndarray) -> np.ndarray:
+        """Actual cost (quad_sim.tracking.actual_cost) of the flight of knots z."""
+        return actual_cost(self.accelerations(z), self.dt)
+
+    def error(self, z: np.ndarray) -> np.ndarray:
+        """Actual dynamic state error (quad_sim.tracking.actual_error) of the flight of z."""
+        z = np.asarray(z, dtype=float)
+        return actual_error(z @ self.basis.sample.T, self.altitude(z), self.dt)
+
+    def quadratic(self, error_weight: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
+        """(H, c, r) with actual cost + w * actual error = 1/2 z'Hz + c'z + r.
+
+        Built from the zero-reference flight whatever the base (the same numbers after
+        :meth:`rebased`).
+        """
+        _check_error_weight(error_weight)
+        cols, s, dt = self.basis.columns, self.basis.sample, self.dt
+        n = s.shape[1]
+        g_acc = np.zeros((self.g_acc.shape[0], n))
+        g_acc[:, cols] = self.g_acc
+        g_alt = np.zeros((self.g_alt.shape[0], n))
+        g_alt[:, cols] = self.g_alt
+        acc0, alt0 = self.acc0, self.alt0                     # yddot = acc0 + G z
+        d = s - g_alt                                        # reference - y = d z - alt0
+        w = trapezoid_weights(s.shape[0] - 1, dt)
+        h = 2.0 * dt * g_acc.T @ g_acc + 2.0 * error_weight * d.T @ (w[:, None] * d)
+        c = 2.0 * dt * g_acc.T @ acc0 - 2.0 * error_weight * d.T @ (w * alt0)
+        r = dt * acc0 @ acc0 + error_weight * (w * alt0) @ alt0
+        return 0.5 * (h + h.T), c, float(r)
+
+
+def closed_loop_response(problem: DesignProblem, poles: tuple[float, float],
+                         rate_hz: float = 1000.0) -> ClosedLoopResponse:
+    """Fly the basis references of ``problem`` with the controller of ``poles`` (one batch)."""
+    gains = gains_from_poles(*poles)
+    basis = basis_references(problem, rate_hz)
+    dt = 1.0 / rate_hz
+    flown = closed_loop.simulate(basis.references,
+                                 lambda st, r: rotor_thrusts(st, r, gains), dt=dt)
+    return ClosedLoopResponse.from_flights(basis, flown.acc, flown.state, dt)
+
+
 def closed_loop_quadratic(problem: DesignProblem, poles: tuple[float, float],
                           error_weight: float = 0.0, rate_hz: float = 1000.0
                           ) -> tuple[np.ndarray, np.ndarray, float]:
     """Return (H, c, r) with actual cost + w * actual error = 1/2 z'Hz + c'z + r."""
-    if not (np.isfinite(error_weight) and error_weight >= 0.0):
-        raise ValueError(f'error_weight must be finite and >= 0, got {error_weight!r}')
-    gains = gains_from_poles(*poles)
-    t, s = sample_matrix(problem, rate_hz)
-    dt = float(t[1] - t[0]) if t.size > 1 else 1.0 / rate_hz
-    dt = 1.0 / rate_hz
-    refs = np.vstack([np.zeros(t.size), s.T])
-    flown = closed_loop.simulate(refs, lambda st, r: rotor_thrusts(st, r, gains), dt=dt)
-    acc = flown.acc.reshape(refs.shape[0], -1)           # (1 + n, steps*3)
-    acc0, g_acc = acc[0], (acc[1:] - acc[0]).T           # acc = acc0 + G z
-    alt = flown.state[..., plant.Y]
-    alt0, g_alt = alt[0], (alt[1:] - alt[0]).T           # y = alt0 + Gy z
-    d = s - g_alt                                        # reference - y = d z - alt0
-    w = trapezoid_weights(t.size - 1, dt)
-    h = 2.0 * dt * g_acc.T @ g_acc + 2.0 * error_weight * d.T @ (w[:, None] * d)
-    c = 2.0 * dt * g_acc.T @ acc0 - 2.0 * error_weight * d.T @ (w * alt0)
-    r = dt * acc0 @ acc0 + error_weight * (w * alt0) @ alt0
-    return 0.5 * (h + h.T), c, float(r)
+    _check_error_weight(error_weight)
+    return closed_loop_response(problem, poles, rate_hz).quadratic(error_weight)
 
 
 def closed_loop_optimal(problem: DesignProblem, poles: tuple[float, float],
                         error_weight: float = 0.0, rate_hz: float = 1000.0,
-                        designer: TrajectoryDesigner | None = None) -> Design:
-    """The reference with the constraints of Eq. (23) minimising actual cost (+ w * error)."""
-    h, c, _ = closed_loop_quadratic(problem, poles, error_weight, rate_hz)
+                        designer: TrajectoryDesigner | None = None,
+                        response: ClosedLoopResponse | None = None) -> Design:
+    """The reference with the constraints of Eq. (23) minimising actual cost (+ w * error).
+
+    ``response`` (of this problem and controller, at ``rate_hz``) saves flying the basis.
+    """
+    if response is None:
+        _check_error_weight(error_weight)
+        response = closed_loop_response(problem, poles, rate_hz)
+    h, c, _ = response.quadratic(error_weight)
     designer = designer if designer is not None else TrajectoryDesigner(problem)
     z, status, path = designer.solve_quadratic(h, c)
     mu = float(error_weight) if error_weight > 0.0 else None

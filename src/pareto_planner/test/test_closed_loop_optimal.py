@@ -2,7 +2,13 @@
 from altitude_lqr.control_laws import rotor_thrusts
 from altitude_lqr.gains import gains_from_poles
 import numpy as np
-from pareto_planner.closed_loop_optimal import closed_loop_optimal, closed_loop_quadratic
+from pareto_planner.closed_loop_optimal import (
+    ClosedLoopResponse,
+    basis_references,
+    closed_loop_optimal,
+    closed_loop_quadratic,
+    closed_loop_response,
+)
 from pareto_planner.collocation import DesignProblem, TrajectoryDesigner
 from pareto_planner.reference import reference_samples
 from pareto_planner.sweep import adaptive_sweep
@@ -62,3 +68,39 @@ def test_bad_error_weight_is_refused(weight):
 def test_bad_poles_are_refused():
     with pytest.raises(ValueError, match='not negative'):
         closed_loop_optimal(DesignProblem(), (-20.0, 3.0))
+
+
+@pytest.mark.parametrize('poles', [(-10.0, -100.0), (-50.0, -500.0)])
+def test_superposed_response_equals_direct_flights(poles):
+    problem = DesignProblem(lam=max(poles))
+    designs = TrajectoryDesigner(problem).sweep([0.0, 1e-1, 1e2, 2e3, 1e5, 1e6])
+    response = closed_loop_response(problem, poles)
+    flown = _fly(designs, poles)
+    z = np.stack([d.z for d in designs])
+    np.testing.assert_allclose(response.cost(z), flown.cost, rtol=1e-12)
+    np.testing.assert_allclose(response.error(z), flown.error, rtol=1e-9)
+    np.testing.assert_allclose(response.accelerations(z[2]), flown.acc[2], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(response.altitude(z), flown.state[..., 1], rtol=0, atol=1e-12)
+    # the basis covers exactly the knot variables the samples depend on (y and v, not a)
+    assert response.basis.columns.size == 2 * (problem.knots + 1)
+    # around a directly flown design the superposition keeps a direct flight's round-off
+    near = TrajectoryDesigner(problem).sweep(designs[3].mu * (1.0 + np.array([-1e-3, 1e-3])))
+    rebased = response.rebased(designs[3].z, flown.acc[3], flown.state[3])
+    direct = _fly(near, poles)
+    np.testing.assert_allclose(rebased.cost(np.stack([d.z for d in near])), direct.cost,
+                               rtol=2e-14)
+    # the quadratic (closed-loop optimum) does not depend on the base
+    for a, b in zip(rebased.quadratic(1e3), response.quadratic(1e3), strict=True):
+        assert np.array_equal(a, b)
+
+
+def test_response_refuses_flights_that_leave_level_flight():
+    problem = DesignProblem()
+    basis = basis_references(problem)
+    gains = gains_from_poles(-20.0, -200.0)
+    x0 = np.zeros(6)
+    x0[2] = 0.01     # tilted start: the closed loop is no longer linear in the reference
+    flown = closed_loop.simulate(basis.references, lambda s, r: rotor_thrusts(s, r, gains),
+                                 x0=x0)
+    with pytest.raises(ValueError, match='not linear in the reference'):
+        ClosedLoopResponse.from_flights(basis, flown.acc, flown.state, flown.dt)

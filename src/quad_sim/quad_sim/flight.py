@@ -32,6 +32,11 @@ def step_ns(k: int, dt: float = plant.DT) -> int:
     return int(round(k * dt * 1e9))
 
 
+def step_times_ns(count: int, dt: float = plant.DT) -> np.ndarray:
+    """:func:`step_ns` of steps 0..count-1 at once (same float products, same rounding)."""
+    return np.rint(np.arange(count) * dt * 1e9).astype(np.int64)
+
+
 @dataclass
 class FlightConfig:
     """What a flight needs to know: mode, step length, number of steps, plant parameters."""

@@ -74,3 +74,10 @@ def test_end_keeps_the_first_status():
 def test_bad_flight_configuration_is_refused(kwargs, reason):
     with pytest.raises(ValueError, match=reason):
         flight.FlightConfig(**kwargs)
+
+
+@pytest.mark.parametrize('dt', [1e-3, 1e-4, 2.5e-3, 1.0 / 3000.0, 0.1])
+def test_step_times_ns_equal_step_ns_for_every_step(dt):
+    count = 20001
+    np.testing.assert_array_equal(flight.step_times_ns(count, dt),
+                                  [flight.step_ns(k, dt) for k in range(count)])
