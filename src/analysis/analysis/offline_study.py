@@ -164,9 +164,14 @@ def _record(design: Design, poles: tuple, flight_id: int, reference: np.ndarray,
 
 
 def bracket_around_best(mus: np.ndarray, costs: np.ndarray) -> tuple[float, float]:
-    """Log-mu bracket around the sweep's least cost: its neighbours (mu = 0 -> a decade)."""
+    """Log-mu bracket around the sweep's least cost: its neighbours (mu = 0 -> a decade).
+
+    A sweep without a positive mu has no scale to search on: the bracket is empty (0, 0).
+    """
     i = int(np.argmin(costs))
     pos = mus[mus > 0.0]
+    if pos.size == 0:
+        return 0.0, 0.0
     lo = mus[i - 1] if i > 0 and mus[i - 1] > 0.0 else (mus[i] if mus[i] > 0 else pos[0]) / 10.0
     hi = mus[i + 1] if i + 1 < mus.size else mus[i] * 10.0
     return math.log(lo), math.log(hi)

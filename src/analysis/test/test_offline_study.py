@@ -116,6 +116,14 @@ def test_results_and_optimal_reference(study):
         assert c.optimal.actual_J < c.best.actual_J < c.head.actual_J
 
 
+def test_a_sweep_of_mu_0_alone_has_nothing_to_search():
+    settings = offline_study.StudySettings(poles=(POLES[0],), mus=(0.0,), optimal=False)
+    assert offline_study.bracket_around_best(np.array([0.0]), np.array([1.0])) == (0.0, 0.0)
+    run = offline_study.run_offline_study(settings)
+    assert run.evaluations[POLES[0]] == 0 and run.best_mu[POLES[0]] == 0.0
+    assert [r.design['mu'] for r in run.records] == [0.0, 0.0]   # the sweep and the best
+
+
 def test_bad_mus_refused():
     with pytest.raises(ValueError, match='finite and >= 0'):
         offline_study.StudySettings(mus=(1.0, -2.0)).sweep_mus()
