@@ -131,7 +131,7 @@ def test_record_read_and_replay(graph, driver, tmp_path):
         for conn, _, raw in reader.messages(connections=[by_topic[interface.STATE_TOPIC],
                                                          by_topic[interface.THRUST_TOPIC]]):
             msg = reader.deserialize(raw, conn.msgtype)
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            stamp = interface.ns_from_time(msg.header.stamp)
             (states if conn.topic == interface.STATE_TOPIC else thrusts).append(stamp)
     assert len(states) == 2002 and states.count(0) == 2
     applied = [s for s in thrusts if s < 1_000_000_000]

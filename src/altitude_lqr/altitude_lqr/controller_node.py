@@ -128,7 +128,7 @@ class ControllerNode(Node):
     def _on_state(self, msg: Odometry) -> None:
         state = interface.odometry_to_state(msg)
         stamp = msg.header.stamp
-        stamp_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        stamp_ns = interface.ns_from_time(stamp)
         if not math.isfinite(state.sum()):  # NaN and inf both propagate into the sum
             self.get_logger().error(f'state with NaN or infinite values at stamp '
                                     f'{stamp.sec}.{stamp.nanosec:09d} rejected: no command sent')

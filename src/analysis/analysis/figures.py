@@ -29,6 +29,12 @@ def pole_tag(poles: tuple) -> str:
     return 'p' + '_'.join(f'{abs(p):g}' for p in poles)
 
 
+def _paper_name(poles: tuple, slot: int, stem: str) -> str:
+    """File name of a per-controller figure: 'figNN_' (PAPER_FIGURES[poles][slot]) + stem."""
+    num = PAPER_FIGURES.get(tuple(poles), (None, None))[slot]
+    return (f'fig{num:02d}_' if num else '') + f'{stem}_{pole_tag(poles)}'
+
+
 def _save(fig, out_dir: str | os.PathLike, name: str) -> list[str]:
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -101,9 +107,7 @@ def fronts(c: ControllerAnalysis, out_dir) -> dict:
     ax.set_ylabel('dynamic state error [m^2 s]')
     ax.set_title(f'Pareto fronts, poles {c.poles}')
     ax.legend(fontsize=7)
-    num = PAPER_FIGURES.get(tuple(c.poles), (None, None))[0]
-    name = (f'fig{num:02d}_' if num else '') + f'fronts_{pole_tag(c.poles)}'
-    return {'files': _save(fig, out_dir, name),
+    return {'files': _save(fig, out_dir, _paper_name(c.poles, 0, 'fronts')),
             'data': {'poles': list(c.poles), 'mu': c.mus.tolist(), 'design': d.tolist(),
                      'pseudo': p.tolist()}}
 
@@ -140,9 +144,7 @@ def best_on_design(c: ControllerAnalysis, out_dir) -> dict:
     ax.set_ylabel('E_design')
     ax.set_title(f'Best compromise on the design front, poles {c.poles}')
     ax.legend(fontsize=7)
-    num = PAPER_FIGURES.get(tuple(c.poles), (None, None))[1]
-    name = (f'fig{num:02d}_' if num else '') + f'best_{pole_tag(c.poles)}'
-    return {'files': _save(fig, out_dir, name),
+    return {'files': _save(fig, out_dir, _paper_name(c.poles, 1, 'best')),
             'data': {'poles': list(c.poles), 'design': d.tolist(), 'best': best,
                      'mu_best': c.best.mu}}
 

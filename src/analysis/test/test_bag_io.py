@@ -64,13 +64,19 @@ def flight_messages(flight_id: int, scale: float, t_start: int, poles=(-20.0, -2
     return out
 
 
-def write_bag(path, flights=(1, 2), skip_topics=(), drop=lambda topic, msg: False,
-              chunk_size=1 << 20):
-    """Write a bag with the given flight ids; return the messages written per flight."""
+def study_writer(path, skip_topics=(), chunk_size=1 << 20):
+    """A BagWriter with the study's topics (but ``skip_topics``) added."""
     writer = BagWriter(path, chunk_size=chunk_size)
     for topic, (msg_class, qos) in message_types.STUDY_TOPICS.items():
         if topic not in skip_topics:
             writer.add_topic(topic, message_types.type_name(msg_class), [qos])
+    return writer
+
+
+def write_bag(path, flights=(1, 2), skip_topics=(), drop=lambda topic, msg: False,
+              chunk_size=1 << 20):
+    """Write a bag with the given flight ids; return the messages written per flight."""
+    writer = study_writer(path, skip_topics, chunk_size)
     written = {}
     for i, flight_id in enumerate(flights):
         messages = flight_messages(flight_id, 1.0 + 0.1 * flight_id, T0 + i * 2_000_000_000)
@@ -177,9 +183,7 @@ def test_iter_messages_filters_topics(tmp_path):
 def test_cross_topic_reordering_is_tolerated(tmp_path):
     """A receiver may get the last state after the flight_end marker: still one flight."""
     bag = tmp_path / 'reordered.mcap'
-    writer = BagWriter(bag)
-    for topic, (msg_class, qos) in message_types.STUDY_TOPICS.items():
-        writer.add_topic(topic, message_types.type_name(msg_class), [qos])
+    writer = study_writer(bag)
     messages = flight_messages(9, 1.0, T0)
     end = messages[-1]
     last_state = [m for m in messages if m[0] == interface.STATE_TOPIC][-1]
@@ -252,9 +256,7 @@ def test_flight_without_end_marker(tmp_path):
 def test_states_outside_flights_are_not_mixed_in(tmp_path):
     """Stray states before the first marker: runs are matched to flights by receive time."""
     bag = tmp_path / 'stray.mcap'
-    writer = BagWriter(bag)
-    for topic, (msg_class, qos) in message_types.STUDY_TOPICS.items():
-        writer.add_topic(topic, message_types.type_name(msg_class), [qos])
+    writer = study_writer(bag)
     for k in range(5):
         stray = interface.state_to_odometry([0.0, 9.0, 0.0, 0.0, 0.0, 0.0], interface.step_ns(k))
         writer.write(interface.STATE_TOPIC, serialize_message(stray), T0 - 3_000_000_000 + k)
@@ -289,9 +291,7 @@ def test_truncated_anywhere_never_raises(tmp_path, fraction):
 def test_resent_initial_state_is_read_once(tmp_path):
     """The sim resends the state t_0 until the first command arrives: one state is kept."""
     bag = tmp_path / 'resent'
-    writer = BagWriter(bag)
-    for topic, (msg_class, qos) in message_types.STUDY_TOPICS.items():
-        writer.add_topic(topic, message_types.type_name(msg_class), [qos])
+    writer = study_writer(bag)
     messages = flight_messages(1, 1.0, T0)
     first_state = next(i for i, m in enumerate(messages) if m[0] == interface.STATE_TOPIC)
     topic, msg, log_time = messages[first_state]

@@ -16,16 +16,11 @@ from dataclasses import dataclass
 from altitude_lqr.control_laws import rotor_thrusts
 from altitude_lqr.gains import gains_from_poles
 import numpy as np
-from quad_sim.tracking import actual_cost, actual_error, trapezoid_weights
+from quad_sim.tracking import actual_cost, trapezoid_weights
 
 from pareto_planner.collocation import Design, DesignProblem, TrajectoryDesigner
 from pareto_planner.reference import sample_matrix
 from quad_sim import closed_loop, plant
-
-
-def _check_error_weight(error_weight: float) -> None:
-    if not (np.isfinite(error_weight) and error_weight >= 0.0):
-        raise ValueError(f'error_weight must be finite and >= 0, got {error_weight!r}')
 
 
 @dataclass(frozen=True)
@@ -110,18 +105,14 @@ class ClosedLoopResponse:
         """Actual cost (quad_sim.tracking.actual_cost) of the flight of knots z."""
         return actual_cost(self.accelerations(z), self.dt)
 
-    def error(self, z: np.ndarray) -> np.ndarray:
-        """Actual dynamic state error (quad_sim.tracking.actual_error) of the flight of z."""
-        z = np.asarray(z, dtype=float)
-        return actual_error(z @ self.basis.sample.T, self.altitude(z), self.dt)
-
     def quadratic(self, error_weight: float = 0.0) -> tuple[np.ndarray, np.ndarray, float]:
         """(H, c, r) with actual cost + w * actual error = 1/2 z'Hz + c'z + r.
 
         Built from the zero-reference flight whatever the base (the same numbers after
         :meth:`rebased`).
         """
-        _check_error_weight(error_weight)
+        if not (np.isfinite(error_weight) and error_weight >= 0.0):
+            raise ValueError(f'error_weight must be finite and >= 0, got {error_weight!r}')
         cols, s, dt = self.basis.columns, self.basis.sample, self.dt
         n = s.shape[1]
         g_acc = np.zeros((self.g_acc.shape[0], n))
@@ -152,7 +143,6 @@ def closed_loop_quadratic(problem: DesignProblem, poles: tuple[float, float],
                           error_weight: float = 0.0, rate_hz: float = 1000.0
                           ) -> tuple[np.ndarray, np.ndarray, float]:
     """Return (H, c, r) with actual cost + w * actual error = 1/2 z'Hz + c'z + r."""
-    _check_error_weight(error_weight)
     return closed_loop_response(problem, poles, rate_hz).quadratic(error_weight)
 
 
@@ -165,7 +155,6 @@ def closed_loop_optimal(problem: DesignProblem, poles: tuple[float, float],
     ``response`` (of this problem and controller, at ``rate_hz``) saves flying the basis.
     """
     if response is None:
-        _check_error_weight(error_weight)
         response = closed_loop_response(problem, poles, rate_hz)
     h, c, _ = response.quadratic(error_weight)
     designer = designer if designer is not None else TrajectoryDesigner(problem)

@@ -78,7 +78,6 @@ def test_superposed_response_equals_direct_flights(poles):
     flown = _fly(designs, poles)
     z = np.stack([d.z for d in designs])
     np.testing.assert_allclose(response.cost(z), flown.cost, rtol=1e-12)
-    np.testing.assert_allclose(response.error(z), flown.error, rtol=1e-9)
     np.testing.assert_allclose(response.accelerations(z[2]), flown.acc[2], rtol=0, atol=1e-10)
     np.testing.assert_allclose(response.altitude(z), flown.state[..., 1], rtol=0, atol=1e-12)
     # the basis covers exactly the knot variables the samples depend on (y and v, not a)

@@ -61,7 +61,7 @@ class FlightClient(Node):
 
     def _on_thrust(self, msg: JointState) -> None:
         self._thrusts.append(msg)
-        self._thrust_stamps.add(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        self._thrust_stamps.add(interface.ns_from_time(msg.header.stamp))
 
     def _on_status(self, msg: DiagnosticStatus) -> None:
         self.controller_status = interface.key_values(msg)

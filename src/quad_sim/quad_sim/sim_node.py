@@ -192,7 +192,7 @@ class SimNode(Node):
             self.get_logger().error(f'malformed thrust command rejected: {exc}')
             return
         stamp = msg.header.stamp
-        outcome = fl.command(stamp.sec * 1_000_000_000 + stamp.nanosec, u1, u2)
+        outcome = fl.command(interface.ns_from_time(stamp), u1, u2)
         if outcome is flight_core.STEPPED:
             self._last_step_wall = time.monotonic()
             self._publish_state()
