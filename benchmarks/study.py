@@ -124,12 +124,12 @@ def main() -> int:
     offline_study._designer.cache_clear()
     start = time.perf_counter()
     with offline_study.single_thread_blas():      # as inside run_offline_study
-        for poles in offline_study.STUDY_POLES:
-            offline_study.designer_for(poles, offline_study.StudySettings())
+        for law in offline_study.StudySettings().laws():
+            offline_study.designer_for(law, offline_study.StudySettings())
     setup_s = time.perf_counter() - start
     settings = offline_study.StudySettings()
     sweep = settings.sweep_mus()
-    keys = [(p, float(mu)) for p in settings.poles for mu in sweep]
+    keys = [(p, float(mu)) for p in offline_study.STUDY_POLES for mu in sweep]
     if not args.full:
         idx = np.linspace(0, len(keys) - 1, args.baseline_flights).round().astype(int)
         keys = [keys[i] for i in idx]
@@ -158,12 +158,12 @@ def main() -> int:
     warm_s, plain_s = float(np.median(warm)), float(np.median(warm_plain))
     metrics = [flight_metrics(r) for r in run.records]
     # flights the baseline study needs: the sweep plus the bounded-Brent search to 1e-6 in
-    # log mu, which is the engine's own search (offline_study.search_best_mu); counted there
+    # log mu, which is the engine's own search (analysis.study.search_best_mu); counted there
     search_evals = dict(run.evaluations)
     baseline_count = sum(sweep.size + n for n in search_evals.values())
 
     # baseline numbers against the engine's for the same (poles, mu)
-    by_key = {(m.poles, m.mu): m for m in metrics if m.mu is not None}
+    by_key = {(tuple(m.poles), m.mu): m for m in metrics if m.mu is not None}
     rel_j, rel_e = [], []
     for (poles, mu), (j, e) in zip(keys, base_out, strict=True):
         ref = by_key[(poles, mu)]

@@ -23,20 +23,22 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         description='Fly the constant-velocity 5 m ramp (y_ref = 5 t, 1 s, 1 kHz) through the '
                     'live sim + controller graph in lockstep and print its actual cost and '
                     'error, with the offline simulator\'s numbers for comparison.')
-    parser.add_argument('--poles', nargs=2, type=float, default=[-20.0, -200.0],
-                        metavar=('P1', 'P2'),
-                        help='closed-loop eigenvalue pair of the altitude loop (real, negative; '
-                             'default -20 -200)')
+    parser.add_argument('--poles', default='-20,-200', metavar='P1,P2',
+                        help='closed-loop eigenvalue pair of the altitude loop, written with '
+                             '"=": --poles=-20,-200 (real, negative; the default)')
     parser.add_argument('--height', type=float, default=5.0,
                         help='ramp height reached at t = 1 s [m] (default 5)')
     parser.add_argument('--timeout', type=float, default=60.0,
                         help='wall seconds to wait for the flight (default 60)')
     args = parser.parse_args(argv)
-    from altitude_lqr.gains import validate_poles
+    from altitude_lqr.law_registry import parse_pole_pairs
     try:
-        validate_poles(*args.poles)
+        pairs = parse_pole_pairs(args.poles)
+        if len(pairs) != 1:
+            raise ValueError(f'one pair P1,P2 expected, got {args.poles!r}')
     except ValueError as exc:
         parser.error(f'--poles: {exc}')
+    args.poles = pairs[0]
     if not (math.isfinite(args.height) and args.height > 0):
         parser.error(f'--height must be finite and > 0, got {args.height}')
     if not (math.isfinite(args.timeout) and args.timeout > 0):
@@ -64,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         with GraphProcesses(domain.env(), logs) as graph:
             graph.start('sim', 'quad_sim', 'sim')
             graph.start('controller', 'altitude_lqr', 'controller',
-                        ros_args=['-p', f'poles:=[{p1!r}, {p2!r}]'])
+                        ros_args=['-p', f'lqr_poles.p1:={p1!r}', '-p', f'lqr_poles.p2:={p2!r}'])
             from quad_sim.flight_client import FlightClient
             import rclpy
             rclpy.init()

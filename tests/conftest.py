@@ -2,7 +2,9 @@
 import os
 
 import pytest
+from quad_sim.flight_client import FlightClient
 from quad_sim.graph_launch import GraphProcesses, reserve_domain
+import rclpy
 
 
 @pytest.fixture
@@ -26,3 +28,13 @@ def graph(ros_domain, tmp_path):
     processes = GraphProcesses(ros_domain.env(), tmp_path / 'logs')
     yield processes
     processes.stop()
+
+
+@pytest.fixture
+def client(ros_domain):
+    """A FlightClient node of this test process on the test's domain (rclpy up and down)."""
+    rclpy.init()
+    node = FlightClient('test_flight_client')
+    yield node
+    node.close()
+    rclpy.try_shutdown()

@@ -7,10 +7,18 @@
   <maintainer email="maintainers@pareto-stiffness.dev">Pareto stiffness maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>altitude_lqr</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <test_depend>quad_sim</test_depend>
-  <test_depend>altitude_lqr</test_depend>
   <test_depend>pareto_planner</test_depend>
   <test_depend>analysis</test_depend>
+  <test_depend>rclpy</test_depend>
+  <test_depend>rcl_interfaces</test_depend>
+  <test_depend>nav_msgs</test_depend>
+  <test_depend>sensor_msgs</test_depend>
+  <test_depend>diagnostic_msgs</test_depend>
+  <test_depend>python3-catkin-pkg</test_depend>
+  <test_depend>python3-rosbags</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

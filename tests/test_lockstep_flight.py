@@ -10,9 +10,7 @@ import time
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
-from quad_sim.flight_client import FlightClient
 from rcl_interfaces.srv import SetParameters
-import rclpy
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
@@ -23,14 +21,6 @@ T = np.arange(1001) * plant.DT
 RAMP = 5.0 * T                                            # constant-velocity 5 m ramp
 MIN_JERK = 5.0 * (10 * T**3 - 15 * T**4 + 6 * T**5)       # smooth rest-to-rest 5 m
 
-
-@pytest.fixture
-def client(ros_domain):
-    rclpy.init()
-    node = FlightClient('test_flight_client')
-    yield node
-    node.close()
-    rclpy.try_shutdown()
 
 
 def offline(reference: np.ndarray, poles=(-20.0, -200.0)) -> closed_loop.ClosedLoopResult:
@@ -79,29 +69,32 @@ def test_lockstep_flights_equal_offline_and_bad_poles_refused(graph, client):
 
     for reference in (RAMP, MIN_JERK):
         digest = client.publish_reference(T, reference)
-        status = client.wait_controller(digest, p1=-20.0, p2=-200.0)
+        status = client.wait_controller(digest, values={'param.p1': -20.0,
+                                                        'param.p2': -200.0})
         assert int(status['reference_poses']) == 1001
         rec = client.fly(timeout=60.0)
         check_flight(rec, reference)
 
-    # a bad pole pair is refused with gains.validate_poles' reason; a good one is applied
+    # a pole pair whose loop is unstable at 1 kHz is refused with its poles named; a good
+    # one is applied
     set_params = client.create_client(SetParameters, '/controller/set_parameters')
     client.spin_until(set_params.service_is_ready, 10.0, 'controller set_parameters')
-    bad = SetParameters.Request(parameters=[Parameter('poles', value=[5.0, -200.0])
-                                            .to_parameter_msg()])
+    bad = SetParameters.Request(parameters=[
+        Parameter('lqr_poles.p1', value=-5000.0).to_parameter_msg()])
     result = client.call(set_params, bad).results[0]
     assert not result.successful
-    assert 'p1=5.0 is not negative' in result.reason
+    assert 'unstable when sampled at 1000 Hz (poles [-5000, -200]' in result.reason
     out_of_range = SetParameters.Request(parameters=[Parameter('mass', value=5000.0)
                                                      .to_parameter_msg()])
     result = client.call(set_params, out_of_range).results[0]
     assert not result.successful and 'mass out of range' in result.reason
-    good = SetParameters.Request(parameters=[Parameter('poles', value=[-30.0, -300.0])
-                                             .to_parameter_msg()])
+    good = SetParameters.Request(parameters=[
+        Parameter('lqr_poles.p1', value=-30.0).to_parameter_msg(),
+        Parameter('lqr_poles.p2', value=-300.0).to_parameter_msg()])
     assert client.call(set_params, good).results[0].successful
-    status = client.wait_controller(digest, p1=-30.0, p2=-300.0)
+    status = client.wait_controller(digest, values={'param.p1': -30.0, 'param.p2': -300.0})
     law = gains.gains_from_poles(-30.0, -300.0)
-    assert float(status['k1']) == law.k1 and float(status['k2']) == law.k2
+    assert float(status['gain.k1']) == law.k1 and float(status['gain.k2']) == law.k2
     assert float(status['lambda']) == -30.0
     check_flight(client.fly(timeout=60.0), MIN_JERK, poles=(-30.0, -300.0))
 

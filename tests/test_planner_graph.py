@@ -108,7 +108,9 @@ def test_planner_latches_replans_and_refuses(graph, probe):
     _check_path_equals_core(probe.paths[-1], second, core2, frame='odom')
 
     # bad values are refused with a reason, and no plan is made
-    for name, value, word in (('mu', -1.0, 'mu'), ('poles', [-20.0, 5.0], 'not negative'),
+    for name, value, word in (('mu', -1.0, 'mu'),
+                              ('controller', 'lqr_poles:p1=-20,p2=5', 'p2=5 is out of range'),
+                              ('controller', 'nolaw:x=1', 'unknown law'),
                               ('estimator', 'eq99', 'unknown estimator'),
                               ('knots', 1, 'knots'), ('target', 7.0, 'target'),
                               ('design', 'best', 'unknown design'), ('lambda', 3.0, 'lambda')):

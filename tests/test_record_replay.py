@@ -183,7 +183,7 @@ def test_record_read_and_replay(graph, driver, tmp_path):
                              f'{counts(driver.status[bag2])}\n{replay.stderr}') from None
     replay_seconds = time.monotonic() - started
     assert stop(graph, 'recorder2') == 0, graph.log('recorder2')
-    assert counts(status2) == recorded
+    assert {k: v for k, v in counts(status2).items() if v} == recorded   # topics heard
     assert bag_reader.read_bag(bag2).topic_counts == recorded
     first = {t: [m.data for m in bag_reader.iter_raw(bag, [t])] for t in STREAMS}
     second = {t: [m.data for m in bag_reader.iter_raw(bag2, [t])] for t in STREAMS}

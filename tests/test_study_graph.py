@@ -14,8 +14,9 @@ from analysis.frontier import (
     CLOSED_LOOP_OPTIMAL,
     analyse_controller,
     flight_metrics,
-    group_by_poles,
+    group_by_controller,
 )
+from analysis.study import StudySettings
 from pareto_planner.closed_loop_optimal import closed_loop_optimal
 from pareto_planner.collocation import TrajectoryDesigner
 import pytest
@@ -25,24 +26,31 @@ from rosbags.highlevel import AnyReader
 from analysis import offline_study
 from quad_sim import interface
 
-POLES = '-20,-200,-50,-500'
 MUS = ['100', '3000', '100000']
 STEPS = 1000
+#: the paper's law at two pairs, and the issue's PID and feed-forward controllers
+STUDIES = {
+    'paper': (['--poles=-20,-200,-50,-500'], ['front_p20_200.csv', 'front_p50_500.csv',
+                                              'fig06_fronts_p20_200.png',
+                                              'fig11_fronts_p50_500.svg']),
+    'laws': (['--controller', 'pid:kp=2160,ki=500,kd=118.8',
+              '--controller', 'lqr_feedforward:p1=-20,p2=-200'], []),
+}
 
 
-@pytest.fixture(scope='module')
-def study(tmp_path_factory):
+@pytest.fixture(scope='module', params=sorted(STUDIES))
+def study(request, tmp_path_factory):
     out = tmp_path_factory.mktemp('study')
-    cmd = [executable('analysis', 'experiment'), '--out', str(out), f'--poles={POLES}',
+    cmd = [executable('analysis', 'experiment'), '--out', str(out), *STUDIES[request.param][0],
            '--mus', *MUS, '--search-tol', '0.05', '--no-estimators']
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     flown = int(re.search(r'(\d+) flights through the graph', proc.stdout).group(1))
-    return out, flown, proc.stdout
+    return out, flown, proc.stdout, request.param
 
 
 def test_progress_and_report(study):
-    out, flown, stdout = study
+    out, flown, stdout, _ = study
     assert re.search(r'\[1/\d+, \d+ left, [\d.]+ s\]', stdout)
     assert f'[{flown}/{flown}, 0 left' in stdout
     assert f'report: {out / "report.md"}' in stdout
@@ -53,7 +61,7 @@ def test_progress_and_report(study):
 
 
 def test_bag_opens_with_rosbags(study):
-    out, flown, _ = study
+    out, flown, _, _ = study
     bag = out / 'bags' / 'study.mcap'
     with AnyReader([bag]) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
@@ -80,34 +88,35 @@ def test_bag_opens_with_rosbags(study):
 
 
 def _offline_flights(records):
-    """The same flights flown by the offline engine: designed again from mu and poles."""
-    designs, rows = [], []
+    """The same flights flown by the offline engine: designed again from mu and the law."""
+    designs, laws = [], []
     designers = {}
     for rec in records:
-        settings = offline_study.StudySettings(poles=(rec.poles,))
-        if rec.poles not in designers:
-            designers[rec.poles] = TrajectoryDesigner(
-                offline_study.design_problem(rec.poles, settings))
-        designer = designers[rec.poles]
+        law = rec.law()
+        if rec.controller_id not in designers:
+            designers[rec.controller_id] = TrajectoryDesigner(StudySettings().problem(law))
+        designer = designers[rec.controller_id]
         if rec.design['design'] == CLOSED_LOOP_OPTIMAL:
-            designs.append(closed_loop_optimal(designer.problem, rec.poles, designer=designer))
+            designs.append(closed_loop_optimal(designer.problem, law, designer=designer))
         else:
             designs.append(designer.solve(float(rec.design['mu'])))
-        rows.append(rec.poles)
-    return offline_study.fly_designs(designs, rows)
+        laws.append(law)
+    return offline_study.fly_designs(designs, laws)
 
 
 def test_analyze_equals_offline_engine(study):
-    out, flown, _ = study
+    out, flown, _, name = study
     contents = read_bag(out / 'bags' / 'study.mcap')
     assert len(contents.flights) == flown and contents.problems == []
     summary = json.loads((out / 'summary.json').read_text())
-    offline = {c.poles: c for c in (analyse_controller(g) for g in group_by_poles(
-        [flight_metrics(r) for r in _offline_flights(contents.flights)]))}
-    assert [tuple(c['poles']) for c in summary['controllers']] == [(-20.0, -200.0),
-                                                                   (-50.0, -500.0)]
+    groups = group_by_controller([flight_metrics(r) for r in _offline_flights(contents.flights)])
+    offline = {c.controller_id: c for c in (analyse_controller(g) for g in groups)}
+    expected = {'paper': [('lqr_poles', (-20.0, -200.0)), ('lqr_poles', (-50.0, -500.0))],
+                'laws': [('lqr_feedforward', (-20.0, -200.0)), ('pid', None)]}[name]
+    assert [(c['law'], c['poles'] and tuple(c['poles'])) for c in summary['controllers']] \
+        == expected
     for c in summary['controllers']:
-        ref = offline[tuple(c['poles'])]
+        ref = offline[c['controller_id']]
         assert c['flights'] == ref.flights
         for key, value in (('actual_J0', ref.head.actual_J), ('actual_E0', ref.head.actual_E),
                            ('design_J0', ref.head.J_design), ('mu_best', ref.best.mu),
@@ -122,9 +131,8 @@ def test_analyze_equals_offline_engine(study):
     gvo = summary['graph_vs_offline']
     assert gvo['flights'] == flown and gvo['max_cost_diff'] < 1e-9
     assert gvo['max_state_diff'] < 1e-9
-    for name in ('report.md', 'front_p20_200.csv', 'front_p50_500.csv',
-                 'fig06_fronts_p20_200.png', 'fig11_fronts_p50_500.svg'):
-        assert (out / name).is_file()
+    for file in ['report.md'] + STUDIES[name][1]:
+        assert (out / file).is_file(), file
 
 
 def test_experiment_help_and_bad_poles():
@@ -133,6 +141,20 @@ def test_experiment_help_and_bad_poles():
     assert ok.returncode == 0 and '--search-tol' in ok.stdout and '--offline' in ok.stdout
     bad = subprocess.run([exe, '--poles=-20,5'], capture_output=True, text=True, timeout=60)
     assert bad.returncode != 0 and 'negative' in bad.stderr
+
+
+@pytest.mark.parametrize('spec, reason', [
+    ('nolaw:x=1', "unknown law 'nolaw'"),
+    ('pid:kp=2160,kd=118.8', "missing parameter 'ki'"),
+    ('pid:kp=2160,ki=500,kd=-1', 'kd=-1 is out of range'),
+    ('pid:kp=2160;ki=5', 'is not a number'),
+    ('pid:kp=1,ki=100,kd=0.01', 'closed loop unstable, poles [2.78959+5.02997j'),
+])
+def test_experiment_refuses_a_bad_controller_in_one_line(spec, reason):
+    bad = subprocess.run([executable('analysis', 'experiment'), '--offline', '--controller',
+                          spec], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2, bad.stderr
+    assert bad.stderr.count('\n') == 1 and reason in bad.stderr, bad.stderr
 
 
 def test_launch_file_parses():

@@ -19,12 +19,20 @@ setup(
     zip_safe=True,
     maintainer='Pareto stiffness maintainers',
     maintainer_email='maintainers@pareto-stiffness.dev',
-    description='Altitude LQR without feed-forward and PD laws (Eqs. 12-16); controller node.',
+    description='Altitude laws as plug-ins (paper LQR Eqs. 12-14, LQR weights, PID, '
+                'feed-forward), PD Eqs. 15-16; controller node.',
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'controller=altitude_lqr.controller_node:main',
+        ],
+        # the altitude laws: user packages add theirs to the same group
+        'altitude_lqr.laws': [
+            'lqr_poles = altitude_lqr.laws:LqrPoles',
+            'lqr_weights = altitude_lqr.laws:LqrWeights',
+            'pid = altitude_lqr.laws:Pid',
+            'lqr_feedforward = altitude_lqr.laws:LqrFeedforward',
         ],
     },
 )

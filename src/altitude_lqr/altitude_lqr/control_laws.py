@@ -22,13 +22,18 @@ class PDGains:
     kd_q: float = 80.0
 
 
-def altitude_thrust(y, ydot, reference, gains: AltitudeGains,
-                    params: plant.PlantParams = plant.PlantParams()):
+def state_feedback_thrust(k1, k2, y, ydot, reference, hover_thrust):
     """Total thrust u1 + u2 of Eq. (13) with N1 = k1 (Eq. 14) and no feed-forward.
 
     ``u1 + u2 = -k1*y - k2*ydot + N1*reference + M*g``; N2 multiplies zero.
     """
-    return -gains.k1 * y - gains.k2 * ydot + gains.n1 * reference + params.hover_thrust
+    return -k1 * y - k2 * ydot + k1 * reference + hover_thrust
+
+
+def altitude_thrust(y, ydot, reference, gains: AltitudeGains,
+                    params: plant.PlantParams = plant.PlantParams()):
+    """:func:`state_feedback_thrust` with the gains of a pole pair (Eq. 14: N1 = k1)."""
+    return state_feedback_thrust(gains.k1, gains.k2, y, ydot, reference, params.hover_thrust)
 
 
 @functools.lru_cache(maxsize=64)
@@ -71,23 +76,38 @@ def split_thrust(total, qddot_command, params: plant.PlantParams = plant.PlantPa
 
 def rotor_thrusts(state, reference, gains: AltitudeGains, pd: PDGains = PDGains(),
                   params: plant.PlantParams = plant.PlantParams()):
-    """The whole controller: state and altitude reference sample to rotor thrusts (u1, u2)."""
+    """The paper's whole controller: state and altitude reference sample to (u1, u2)."""
     state = np.asarray(state, dtype=float)
-    if state.ndim == 1 and type(reference) is float:
-        return _rotor_thrusts_single(state, reference, gains, pd, params)
-    total = altitude_thrust(state[..., plant.Y], state[..., plant.YDOT], reference, gains, params)
+    if state.ndim == 1 and type(reference) is float:    # the node's plain-float path
+        total = altitude_thrust(float(state[plant.Y]), float(state[plant.YDOT]), reference,
+                                gains, params)
+    else:
+        total = altitude_thrust(state[..., plant.Y], state[..., plant.YDOT], reference, gains,
+                                params)
+    return thrusts_from_sum(state, total, pd, params)
+
+
+def thrusts_from_sum(state, total, pd: PDGains = PDGains(),
+                     params: plant.PlantParams = plant.PlantParams()):
+    """Rotor thrusts (u1, u2) from an altitude law's u1 + u2 and the PD of Eqs. (15)-(16).
+
+    One state (shape (6,)) with a float ``total`` takes the plain-float path of the
+    controller node; a batch goes through numpy.
+    """
+    state = np.asarray(state, dtype=float)
+    if state.ndim == 1 and isinstance(total, float):
+        return _thrusts_single(state, float(total), pd, params)
     return split_thrust(total, attitude_acceleration_command(state, pd, 0.0, params), params)
 
 
-def _rotor_thrusts_single(state: np.ndarray, reference: float, gains: AltitudeGains,
-                          pd: PDGains, params: plant.PlantParams) -> tuple[float, float]:
-    """:func:`rotor_thrusts` for one state in plain floats (the controller node's path).
+def _thrusts_single(state: np.ndarray, total: float, pd: PDGains,
+                    params: plant.PlantParams) -> tuple[float, float]:
+    """:func:`thrusts_from_sum` for one state in plain floats (the controller node's path).
 
     Same formulas in the same order as the array path; the attitude dot product may differ
     from it by round-off only (exactly zero in the nominal study).
     """
     x, y, q, xd, yd, qd = state.tolist()
-    total = altitude_thrust(y, yd, reference, gains, params)   # Eq. (13) on plain floats
     c, _ = _attitude_coefficients(pd, float(params.gravity))
     cx, _, cq, cxd, _, cqd = c.tolist()
     qdd = cx * x + cq * q + cxd * xd + cqd * qd

@@ -16,8 +16,14 @@ import numpy as np
 
 from analysis import figures, offline_study, report
 from analysis.flight_record import FlightRecord
-from analysis.frontier import FlightMetrics, analyse_controller, flight_metrics, group_by_poles
-from analysis.paper_results import evaluate_results
+from analysis.frontier import (
+    FlightMetrics,
+    analyse_controller,
+    flight_metrics,
+    group_by_controller,
+)
+from analysis.paper_results import evaluate_by_law
+from analysis.study import StudySettings
 from quad_sim import plant, tracking
 
 
@@ -25,19 +31,34 @@ def graph_vs_offline(records: list[FlightRecord], metrics: list[FlightMetrics]) 
     """Re-fly every recorded reference offline; the largest differences to the recording."""
     if not records:
         return {'flights': 0}
-    refs, poles = [], []
+    refs, laws = [], []
     for rec in records:
         idx = np.clip(np.searchsorted(rec.reference_t_ns, rec.t_ns), 0,
                       rec.reference_t_ns.size - 1)
-        refs.append(rec.reference_z[idx])
-        poles.append(rec.poles)
-    lengths = {r.size for r in refs}
+        ch = np.zeros((idx.size, 3))
+        ch[:, 0] = rec.reference_z[idx]
+        if rec.reference_rates is not None:
+            ch[:, 1:] = rec.reference_rates[idx]
+        refs.append(ch)
+        laws.append(rec.law())
+    lengths = {r.shape[0] for r in refs}
     out = {'flights': len(records), 'max_cost_diff': 0.0, 'max_error_diff': 0.0,
            'max_state_diff': 0.0, 'max_thrust_diff': 0.0}
     for length in lengths:
-        rows = [i for i, r in enumerate(refs) if r.size == length]
+        rows = [i for i, r in enumerate(refs) if r.shape[0] == length]
+        groups: dict = {}
+        for i in rows:      # one batch per controller model (the split uses its mass)
+            groups.setdefault(laws[i].model, []).append(i)
+        for model_rows in groups.values():
+            _refly(records, metrics, refs, laws, model_rows, out)
+    return out
+
+
+def _refly(records, metrics, refs, laws, rows, out) -> None:
+    """Re-fly ``rows`` in one batch and fold their differences into ``out``."""
+    if rows:
         flown = offline_study.fly_references(np.stack([refs[i] for i in rows]),
-                                             [poles[i] for i in rows])
+                                             [laws[i] for i in rows])
         for j, i in enumerate(rows):
             dt = (records[i].t_ns[1] - records[i].t_ns[0]) * 1e-9
             cost = float(tracking.actual_cost(flown.acc[j], dt))
@@ -49,7 +70,6 @@ def graph_vs_offline(records: list[FlightRecord], metrics: list[FlightMetrics]) 
                 flown.state[j] - records[i].state))))
             out['max_thrust_diff'] = max(out['max_thrust_diff'], float(np.max(np.abs(
                 flown.thrust[j] - records[i].thrust))))
-    return out
 
 
 def analyse(records: list[FlightRecord], out_dir: str | pathlib.Path, meta: dict,
@@ -65,21 +85,21 @@ def analyse(records: list[FlightRecord], out_dir: str | pathlib.Path, meta: dict
     for rec in records:
         try:
             m = flight_metrics(rec)
-        except ValueError as exc:
+        except (ValueError, KeyError) as exc:
             skipped.append(f'{rec.bag}: flight {rec.flight_id} skipped: {exc}')
             continue
         problems += [f'{rec.bag}: flight {rec.flight_id}: {p}' for p in m.problems]
         metrics.append(m)
         used.append(rec)
     controllers = []
-    for group in group_by_poles(metrics):
+    for group in group_by_controller(metrics):
         try:
             controllers.append(analyse_controller(group))
         except ValueError as exc:
-            skipped.append(f'poles {group[0].poles} skipped: {exc}')
+            skipped.append(f'controller {group[0].controller_id} skipped: {exc}')
     if not controllers:
         raise ValueError('no analysable flight in the input: ' + '; '.join(skipped + problems))
-    results = evaluate_results(controllers)
+    results = evaluate_by_law(controllers)
     estimator = sorted({m.estimator for m in metrics if m.estimator})
     first = used[0].design
     meta = {'estimator': estimator[0] if len(estimator) == 1 else estimator,
@@ -90,9 +110,10 @@ def analyse(records: list[FlightRecord], out_dir: str | pathlib.Path, meta: dict
     comparison = None
     if compare_estimators:
         demo = figures.demo_controller(controllers)
-        settings = offline_study.StudySettings(
-            mus=tuple(float(m) for m in demo.mus), knots=meta['knots'] or 60)
-        comparison = offline_study.estimator_comparison(demo.poles, settings)
+        demo_record = next(r for r in used if r.controller_id == demo.controller_id)
+        settings = StudySettings(mus=tuple(float(m) for m in demo.mus),
+                                 knots=meta['knots'] or 60)
+        comparison = offline_study.estimator_comparison(demo_record.law(), settings)
     figs = figures.all_figures(controllers, {(r.bag, r.flight_id): r for r in used}, out,
                                comparison) if draw else {}
     summary = report.build_summary(controllers, results, meta, problems, skipped)

@@ -19,6 +19,9 @@ import pathlib
 import struct
 from typing import Iterator
 
+from altitude_lqr.altitude_law import describe_law, law_from_status
+from altitude_lqr.law_registry import law_from_spec, poles_spec
+from altitude_lqr.reference import reference_with_rates
 from mcap.exceptions import InvalidMagic, McapError
 from mcap.records import Channel, DataEnd, Footer, Message, Schema
 from mcap.stream_reader import StreamReader
@@ -151,18 +154,23 @@ def iter_messages(path: str | os.PathLike, topics=None) -> Iterator[tuple[str, o
             raw.type_name)), raw.log_time
 
 
-def _parse_value(text: str):
-    for convert in (int, float):
-        try:
-            return convert(text)
-        except ValueError:
-            pass
-    return text
-
-
 def parse_key_values(msg) -> dict:
-    """DiagnosticStatus values with ints parsed by int(), floats by float(), strings kept."""
-    return {key: _parse_value(value) for key, value in interface.key_values(msg).items()}
+    """DiagnosticStatus values by the graph's one parser, :func:`interface.parse_status`."""
+    return interface.parse_status(msg)
+
+
+def controller_of_status(values: dict) -> dict | None:
+    """The controller a controller_status names (bags before the law plug-ins: p1, p2)."""
+    controller = law_from_status(values)
+    if controller is not None:
+        return controller
+    p1, p2 = values.get('p1'), values.get('p2')
+    if isinstance(p1, (int, float)) and isinstance(p2, (int, float)):
+        try:
+            return describe_law(law_from_spec(poles_spec(p1, p2)))
+        except ValueError:
+            return None
+    return None
 
 
 def _runs(stamped: list[tuple[int, int, object]]) -> list[list[tuple[int, int, object]]]:
@@ -220,9 +228,9 @@ def _pair_runs(runs: list[list], starts: list[_Marker], ends: list, problems: li
     return _assign(runs, windows)
 
 
-def _flight_context(path_items: list, design_items: list, pole_items: list,
-                    start_ns: int) -> dict:
-    """Reference, design metrics and poles in force at a flight's start.
+def _flight_context(path_items: list, design_items: list, controller_items: list,
+                    knot_items: list, start_ns: int) -> dict:
+    """Reference, its knots, design metrics and controller in force at a flight's start.
 
     The reference is the newest-issued Path received before the start (a latched Path that
     DDS delivers again late has an older issue stamp and loses); design metrics and controller
@@ -242,9 +250,12 @@ def _flight_context(path_items: list, design_items: list, pole_items: list,
         return chosen[-1] if chosen else (before[-1] if before else None)
 
     design = latest(design_items, lambda d: str(d.get('reference_digest')) == digest)
-    status = latest(pole_items, lambda p: p[1] == digest)
+    status = latest(controller_items, lambda p: p[1] == digest)
+    issued = interface.path_issued_ns(reference) if reference is not None else None
+    knots = [k for t, (stamp, k) in knot_items if t <= start_ns and stamp == issued]
     return {'reference': reference, 'design': design,
-            'poles': None if status is None else status[0]}
+            'controller': None if status is None else status[0],
+            'knots': knots[-1] if knots else None}
 
 
 def _unique_stamps(items: list) -> list:
@@ -267,12 +278,13 @@ def _build_flight(path: str, start: _Marker, end: _Marker | None, states: list, 
     if status != 'ok':
         problems.append(f'{label} ended with status {status!r}: skipped')
         return None
-    reference, design, poles = context['reference'], context['design'], context['poles']
+    reference, design, controller = (context['reference'], context['design'],
+                                     context['controller'])
     if reference is None:
         problems.append(f'{label} has no reference Path before its flight_start: skipped')
         return None
-    if poles is None:
-        problems.append(f'{label} has no controller status (poles) before its flight_start: '
+    if controller is None:
+        problems.append(f'{label} has no controller status (law) before its flight_start: '
                         f'skipped')
         return None
     if design is None:
@@ -300,14 +312,20 @@ def _build_flight(path: str, start: _Marker, end: _Marker | None, states: list, 
         ref_t, ref_z = interface.path_to_reference(reference)
         state = np.array([interface.odometry_to_state(s[2]) for s in states])
         thrust = np.array([interface.joint_state_to_thrust(u[2]) for u in thrusts])
+        rates = None
+        if context['knots'] is not None:
+            knot_t, _, knot_v, _ = context['knots']
+            samples = reference_with_rates(ref_t, ref_z, knot_t, knot_v)
+            rates = np.stack([samples.v, samples.a], axis=-1)
     except ValueError as exc:
         problems.append(f'{label}: {exc}: skipped')
         return None
     return FlightRecord(flight_id=int(flight_id), bag=path, design=dict(design),
-                        poles=(float(poles[0]), float(poles[1])), reference_t_ns=ref_t,
+                        controller=dict(controller), reference_t_ns=ref_t,
                         reference_z=ref_z, t_ns=t_ns, state=state, thrust=thrust,
                         end_status=status, markers={'start': dict(start.values),
-                                                    'end': dict(end.values)})
+                                                    'end': dict(end.values)},
+                        reference_rates=rates)
 
 
 def read_bag(path: str | os.PathLike) -> BagContents:
@@ -339,7 +357,8 @@ def read_bag(path: str | os.PathLike) -> BagContents:
     contents.topic_counts = counts
     if not scan.messages and not scan.channels:
         return contents
-    for topic in [t for t in message_types.STUDY_TOPICS if t in _FLIGHT_TOPICS]:
+    for topic in [t for t in message_types.STUDY_TOPICS
+                  if t in _FLIGHT_TOPICS and t not in message_types.OPTIONAL_TOPICS]:
         if not by_topic.get(topic):
             problems.append(f'{name}: no messages on {topic}')
 
@@ -371,16 +390,23 @@ def read_bag(path: str | os.PathLike) -> BagContents:
                              name, interface.THRUST_TOPIC)
     design_items = [(t, parse_key_values(m)) for t, m in
                     by_topic.get(interface.DESIGN_METRICS_TOPIC, [])]
-    pole_items = []
+    controller_items = []
     for t, m in by_topic.get(interface.CONTROLLER_STATUS_TOPIC, []):
         values = parse_key_values(m)
-        if isinstance(values.get('p1'), (int, float)) and isinstance(
-                values.get('p2'), (int, float)):
-            pole_items.append((t, ((values['p1'], values['p2']),
-                                   str(values.get('reference_digest', '')))))
+        controller = controller_of_status(values)
+        if controller is not None:
+            controller_items.append((t, (controller, str(values.get('reference_digest', '')))))
+    knot_items = []
+    for t, m in by_topic.get(interface.REFERENCE_KNOTS_TOPIC, []):
+        try:
+            knot_items.append((t, (interface.ns_from_time(m.header.stamp),
+                                   interface.trajectory_to_knots(m))))
+        except ValueError as exc:
+            problems.append(f'{name}: reference knots unusable ({exc}): dropped')
     path_items = by_topic.get(interface.REFERENCE_TOPIC, [])
     for i, start in enumerate(starts):
-        context = _flight_context(path_items, design_items, pole_items, start.log_time)
+        context = _flight_context(path_items, design_items, controller_items, knot_items,
+                                  start.log_time)
         flight = _build_flight(name, start, ends[i], state_runs[i] if i < len(state_runs)
                                else [], thrust_runs[i] if i < len(thrust_runs) else [],
                                context, problems)

@@ -1,12 +1,14 @@
 """``experiment``: the paper's whole study through the live graph (or ``--offline``).
 
 Graph mode starts the planner, controller, sim and recorder as separate processes (the
-executables ``ros2 run`` starts) on a reserved ROS domain, and drives them with
-:class:`analysis.study_driver.StudyDriver`: per pole pair the mu sweep, a bounded scalar
-search of the least actual cost in log mu to ``--search-tol`` relative in mu (every
-evaluation a real flight), then the closed-loop-optimal reference. It then analyses the
-bag(s) (:func:`analysis.analyze_cli.analyse`) and prints where the report is.
-``--offline`` computes the same study with the vectorised offline simulator.
+executables ``ros2 run`` starts) on a reserved ROS domain and runs the study
+(:func:`analysis.study.run_study`) on the live backend (:mod:`analysis.graph_backend`): per
+controller the mu sweep, a bounded scalar search of the least actual cost in log mu to
+``--search-tol`` relative in mu (every evaluation a real flight), then the closed-loop-optimal
+reference. It then analyses the bag(s) (:func:`analysis.analyze_cli.analyse`) and prints
+where the report is. ``--offline`` runs the same study on the offline batch simulator.
+Controllers are ``--controller law:name=value,...`` (repeatable) or ``--poles`` pairs of the
+paper's law; default the paper's four.
 """
 import argparse
 import math
@@ -16,11 +18,13 @@ import signal
 import sys
 import time
 
-import numpy as np
+from altitude_lqr.law_registry import available_laws, law_from_spec, parse_pole_pairs
+from pareto_planner.sweep import default_mus
+from quad_sim.cli import OneLineParser
 
 from analysis import offline_study
 from analysis.analyze_cli import add_analysis_options, analyse
-from analysis.offline_study import StudySettings
+from analysis.study import PAPER_CONTROLLERS, StudySettings, pole_specs, run_study
 
 DEFAULT_CONFIG = 'study.yaml'
 
@@ -44,17 +48,19 @@ def load_defaults(path: pathlib.Path | None) -> dict:
 
 
 def _poles(text: str) -> list[tuple[float, float]]:
-    """Parse ``P1,P2[,P1,P2...]`` into pole pairs (each finite and negative)."""
+    """Parse ``P1,P2[,P1,P2...]`` into pole pairs (the workspace's one pole-pair syntax)."""
     try:
-        flat = [float(v) for v in text.replace(' ', ',').split(',') if v]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f'pole pairs {text!r} are not "P1,P2[,P1,P2...]" (e.g. -20,-200)') from None
-    if not flat or len(flat) % 2:
-        raise argparse.ArgumentTypeError(f'pole pairs {text!r} need an even number of values')
-    if not all(math.isfinite(p) and p < 0.0 for p in flat):
-        raise argparse.ArgumentTypeError(f'poles {text!r} must all be finite and negative')
-    return [(flat[i], flat[i + 1]) for i in range(0, len(flat), 2)]
+        return parse_pole_pairs(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _controller(text: str) -> str:
+    """Validate a controller SPEC ``law:name=value,...`` (the law is built and checked)."""
+    try:
+        return law_from_spec(text).spec
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _mu(text: str) -> float:
@@ -81,18 +87,21 @@ def _positive(kind):
 
 def build_parser(defaults: dict) -> argparse.ArgumentParser:
     """The experiment's command line (defaults from study.yaml)."""
-    flat = defaults.get('poles', [-10.0, -100.0, -20.0, -200.0, -30.0, -300.0, -50.0, -500.0])
-    pairs = [(float(flat[i]), float(flat[i + 1])) for i in range(0, len(flat) - 1, 2)]
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog='experiment', description='Run the Pareto-stiffness study (Shen & Tsuchiya): per '
-        'pole pair the mu sweep, the best-mu search and the closed-loop-optimal reference, '
+        'controller the mu sweep, the best-mu search and the closed-loop-optimal reference, '
         'through the live ROS graph (default) or offline; then analyse and write the report.')
     parser.add_argument('--out', default='results',
                         help='output folder for bags, figures, CSVs, summary.json, report.md '
                         '(default: results)')
-    parser.add_argument('--poles', type=_poles, default=pairs, metavar='P1,P2[,P1,P2...]',
-                        help='pole pairs to study, written with "=" because they are '
-                        'negative: --poles=-10,-100,-20,-200 (default: the paper\'s four)')
+    parser.add_argument('--controller', type=_controller, action='append', metavar='SPEC',
+                        dest='controllers',
+                        help='a controller law:name=value,... (repeatable), e.g. '
+                        'pid:kp=2160,ki=500,kd=118.8 or lqr_poles:p1=-20,p2=-200; laws: '
+                        + ', '.join(available_laws()))
+    parser.add_argument('--poles', type=_poles, metavar='P1,P2[,P1,P2...]',
+                        help='shorthand for --controller lqr_poles:p1=P1,p2=P2 per pair, '
+                        'written with "=" because they are negative: --poles=-10,-100')
     group = parser.add_mutually_exclusive_group()
     group.add_argument('--mus', nargs='+', type=_mu, metavar='MU',
                        help='explicit mu values of the sweep (mu = 0 is always added)')
@@ -110,75 +119,34 @@ def build_parser(defaults: dict) -> argparse.ArgumentParser:
     add_analysis_options(parser)
     parser.add_argument('--timeout', type=_positive(float), default=30.0,
                         help='seconds to wait for any one graph event (default 30)')
+    parser.set_defaults(default_controllers=tuple(
+        defaults.get('controllers', PAPER_CONTROLLERS)))
     return parser
 
 
-def sweep_mus(args) -> np.ndarray:
-    """The sweep's mu values: --mus, or default_mus(--sweep-points); mu = 0 first."""
-    from pareto_planner.sweep import default_mus
-    mus = np.asarray(args.mus if args.mus else default_mus(args.sweep_points), dtype=float)
-    return np.unique(np.concatenate([[0.0], mus]))
+def controllers_of(args) -> tuple[str, ...]:
+    """The SPECs to study: --controller and --poles in that order, else the defaults."""
+    specs = list(args.controllers or [])
+    specs += pole_specs(args.poles or [])
+    return tuple(specs) if specs else tuple(args.default_controllers)
 
 
-def run_offline(args, mus: np.ndarray, out: pathlib.Path) -> dict:
+def settings_of(args) -> StudySettings:
+    """The study settings of the command line (the mu list: --mus or --sweep-points)."""
+    mus = tuple(args.mus) if args.mus else tuple(default_mus(args.sweep_points))
+    return StudySettings(controllers=controllers_of(args), mus=mus,
+                         search_tol=math.inf if args.no_search else args.search_tol,
+                         optimal=not args.no_optimal)
+
+
+def run_offline(args, out: pathlib.Path) -> dict:
     """The offline study and its analysis."""
-    settings = StudySettings(poles=tuple(args.poles), mus=tuple(mus), search_tol=args.search_tol,
-                             optimal=not args.no_optimal)
-    if args.no_search:
-        settings.search_tol = math.inf
-    run = offline_study.run_offline_study(settings)
+    run = offline_study.run_offline_study(settings_of(args))
     print(f'experiment --offline: {len(run.records)} flights in {run.seconds:.3f} s')
-    return analyse(run.records, out, {'source': 'offline', 'seconds': run.seconds},
-                   compare_estimators=not args.no_estimators, graph_check=False)
-
-
-class Progress:
-    """Runs done/left and elapsed time, one line per flight."""
-
-    def __init__(self, total: int) -> None:
-        self.total = total
-        self.done = 0
-        self.start = time.monotonic()
-
-    def step(self, text: str, more: int = 0) -> None:
-        """Count one run (``more`` adds to the expected total) and print a line."""
-        self.done += 1
-        self.total = max(self.total + more, self.done)
-        print(f'[{self.done}/{self.total}, {self.total - self.done} left, '
-              f'{time.monotonic() - self.start:.1f} s] {text}', flush=True)
-
-
-def fly_controller(driver, poles, mus, args, progress: Progress) -> list:
-    """Sweep, best-mu search and closed-loop-optimal flight of one pole pair (graph)."""
-    flown = []
-    costs = []
-    for mu in mus:
-        driver.configure(poles, mu=float(mu))
-        f = driver.fly()
-        flown.append(f)
-        costs.append(f.metrics.actual_J)
-        progress.step(f'poles {poles} mu {mu:.6g}: actual cost {f.metrics.actual_J:.9g}, '
-                      f'error {f.metrics.actual_E:.6g}')
-    if not args.no_search and len(mus) > 1:
-        def cost(mu: float) -> float:
-            driver.configure(poles, mu=mu)
-            f = driver.fly()
-            flown.append(f)
-            progress.step(f'poles {poles} search mu {mu:.9g}: actual cost '
-                          f'{f.metrics.actual_J:.12g}', more=1)
-            return f.metrics.actual_J
-        searched = offline_study.search_best_mu(
-            cost, offline_study.bracket_around_best(np.asarray(mus), np.asarray(costs)),
-            args.search_tol)
-        best = min(searched, key=searched.get) if searched else math.nan
-        print(f'poles {poles}: best mu {best:.9g} after {len(searched)} search flights',
-              flush=True)
-    if not args.no_optimal:
-        driver.configure(poles, design='closed_loop_optimal')
-        f = driver.fly()
-        flown.append(f)
-        progress.step(f'poles {poles} closed-loop-optimal: actual cost {f.metrics.actual_J:.9g}')
-    return flown
+    meta = {'source': 'offline', 'seconds': run.seconds,
+            'best_mu_search': {cid: mu for cid, mu in run.best_mu.items()}}
+    return analyse(run.records, out, meta, compare_estimators=not args.no_estimators,
+                   graph_check=False)
 
 
 def start_recorder(graph, driver, params: list[str], bag: pathlib.Path,
@@ -218,13 +186,14 @@ def start_recorder(graph, driver, params: list[str], bag: pathlib.Path,
     raise TimeoutError(f'the recorder did not match the study streams in {attempts} attempts')
 
 
-def run_graph(args, mus: np.ndarray, out: pathlib.Path) -> dict:
+def run_graph(args, out: pathlib.Path) -> dict:
     """Start the graph, fly the study, stop the graph, analyse the bag."""
     from quad_sim.graph_launch import GraphProcesses, reserve_domain
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
     from analysis.bag_reader import read_bag
+    from analysis.graph_backend import GraphBackend, Progress
     from analysis.study_driver import StudyDriver
     config = _config_path()
     params = ['--params-file', str(config)] if config else []
@@ -235,6 +204,9 @@ def run_graph(args, mus: np.ndarray, out: pathlib.Path) -> dict:
     start = time.monotonic()
     flying = 0.0
     flown_all = []
+    settings = settings_of(args)
+    laws = settings.laws()
+    mus = settings.sweep_mus()
     with reserve_domain() as domain:
         os.environ.update({k: v for k, v in domain.env({}).items() if k.startswith('ROS_')})
         graph = GraphProcesses(domain.env(), out / 'logs')
@@ -250,14 +222,16 @@ def run_graph(args, mus: np.ndarray, out: pathlib.Path) -> dict:
                 driver.wait_for_graph()
                 # one unrecorded warm-up flight: every DDS endpoint between sim and controller
                 # is matched and every first call is paid before the recorder starts
-                driver.configure(tuple(args.poles[0]), mu=0.0)
+                driver.configure(laws[0], mu=0.0)
                 driver.fly()
                 start_recorder(graph, driver, params, bag)
                 driver.start_recording()
                 per = len(mus) + (0 if args.no_optimal else 1)
-                progress = Progress(per * len(args.poles))
-                for poles in args.poles:
-                    flown_all += fly_controller(driver, tuple(poles), mus, args, progress)
+                progress = Progress(per * len(laws))
+                backend = GraphBackend(driver, progress)
+                run = run_study(backend, settings, laws, log=lambda text: print(text,
+                                                                                  flush=True))
+                flown_all = backend.live
                 flying = time.monotonic() - progress.start
             except TimeoutError:
                 graph.check_alive()   # a dead process explains the timeout best
@@ -276,7 +250,8 @@ def run_graph(args, mus: np.ndarray, out: pathlib.Path) -> dict:
     problems = [f'{bag}: {p}' for p in contents.problems]
     meta = {'source': 'graph', 'bags': [str(bag)], 'seconds': seconds,
             'flying_seconds': flying, 'flights_flown': len(flown_all),
-            'flights_per_second': len(flown_all) / flying if flying > 0 else None}
+            'flights_per_second': len(flown_all) / flying if flying > 0 else None,
+            'best_mu_search': dict(run.best_mu)}
     live = {f.record.flight_id: f.metrics for f in flown_all}
     meta['driver_vs_bag_max_cost_diff'] = _driver_vs_bag(live, contents.flights)
     print(f'experiment: {len(flown_all)} flights through the graph in {flying:.1f} s '
@@ -307,8 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     out = pathlib.Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        mus = sweep_mus(args)
-        summary = run_offline(args, mus, out) if args.offline else run_graph(args, mus, out)
+        summary = run_offline(args, out) if args.offline else run_graph(args, out)
     except KeyboardInterrupt:
         print('experiment: interrupted', file=sys.stderr)
         return 130

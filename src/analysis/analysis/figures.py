@@ -24,15 +24,12 @@ PAPER_FIGURES = {(-20.0, -200.0): (6, 8), (-10.0, -100.0): (9, 12),
 DEMO_POLES = (-20.0, -200.0)
 
 
-def pole_tag(poles: tuple) -> str:
-    """Short file-name tag of a pole pair, e.g. 'p20_200'."""
-    return 'p' + '_'.join(f'{abs(p):g}' for p in poles)
-
-
-def _paper_name(poles: tuple, slot: int, stem: str) -> str:
-    """File name of a per-controller figure: 'figNN_' (PAPER_FIGURES[poles][slot]) + stem."""
-    num = PAPER_FIGURES.get(tuple(poles), (None, None))[slot]
-    return (f'fig{num:02d}_' if num else '') + f'{stem}_{pole_tag(poles)}'
+def _paper_name(c: ControllerAnalysis, slot: int, stem: str) -> str:
+    """File name of a per-controller figure: 'figNN_' (the paper's, for its law) + stem_tag."""
+    paper = PAPER_FIGURES.get(tuple(c.poles), (None, None)) if (
+        c.law == 'lqr_poles' and c.poles) else (None, None)
+    num = paper[slot]
+    return (f'fig{num:02d}_' if num else '') + f'{stem}_{c.tag}'
 
 
 def _save(fig, out_dir: str | os.PathLike, name: str) -> list[str]:
@@ -48,9 +45,9 @@ def _save(fig, out_dir: str | os.PathLike, name: str) -> list[str]:
 
 
 def demo_controller(controllers: list[ControllerAnalysis]) -> ControllerAnalysis:
-    """The paper's demo pair [-20, -200] if analysed, else the first controller."""
+    """The paper's demo controller (lqr_poles -20, -200) if analysed, else the first one."""
     for c in controllers:
-        if tuple(c.poles) == DEMO_POLES:
+        if c.law == 'lqr_poles' and c.poles == DEMO_POLES:
             return c
     return controllers[0]
 
@@ -77,7 +74,7 @@ def trajectories(c: ControllerAnalysis, records: dict, out_dir, actual: bool) ->
     mus = _pick_mus(c)
     recs = _records_for(c, records, mus)
     fig, ax = plt.subplots(figsize=(6, 4))
-    data = {'poles': list(c.poles), 'mu': [], 't': [], 'z': []}
+    data = {'controller': c.label, 'mu': [], 't': [], 'z': []}
     for rec in recs:
         if actual:
             t, z = rec.t_ns * 1e-9, rec.state[:, plant.Y]
@@ -89,7 +86,7 @@ def trajectories(c: ControllerAnalysis, records: dict, out_dir, actual: bool) ->
         data['z'].append(np.asarray(z).tolist())
     ax.set_xlabel('t [s]')
     ax.set_ylabel('actual altitude y [m]' if actual else 'designed altitude y [m]')
-    ax.set_title(f'{"Actual tracked" if actual else "Designed"} trajectories, poles {c.poles}')
+    ax.set_title(f'{"Actual tracked" if actual else "Designed"} trajectories, {c.label}')
     ax.legend(fontsize=7)
     name = 'fig05_actual_trajectories' if actual else 'fig04_designed_trajectories'
     return {'files': _save(fig, out_dir, name), 'data': data}
@@ -105,10 +102,10 @@ def fronts(c: ControllerAnalysis, out_dir) -> dict:
     ax.set_yscale('log')
     ax.set_xlabel('cost [m^2/s^3]')
     ax.set_ylabel('dynamic state error [m^2 s]')
-    ax.set_title(f'Pareto fronts, poles {c.poles}')
+    ax.set_title(f'Pareto fronts, {c.label}')
     ax.legend(fontsize=7)
-    return {'files': _save(fig, out_dir, _paper_name(c.poles, 0, 'fronts')),
-            'data': {'poles': list(c.poles), 'mu': c.mus.tolist(), 'design': d.tolist(),
+    return {'files': _save(fig, out_dir, _paper_name(c, 0, 'fronts')),
+            'data': {'controller': c.label, 'mu': c.mus.tolist(), 'design': d.tolist(),
                      'pseudo': p.tolist()}}
 
 
@@ -124,10 +121,10 @@ def neck(c: ControllerAnalysis, out_dir) -> dict:
     ax.plot([p[i_best, 0]], [p[i_best, 1]], 'k*', ms=12, label='least actual cost')
     ax.set_xlabel('actual cost')
     ax.set_ylabel('actual error')
-    ax.set_title(f'Neck of the pseudo front, poles {c.poles}')
+    ax.set_title(f'Neck of the pseudo front, {c.label}')
     ax.legend(fontsize=7)
     return {'files': _save(fig, out_dir, 'fig07_pseudo_front_neck'),
-            'data': {'poles': list(c.poles), 'pseudo': zoom.tolist(),
+            'data': {'controller': c.label, 'pseudo': zoom.tolist(),
                      'best': p[i_best].tolist()}}
 
 
@@ -142,10 +139,10 @@ def best_on_design(c: ControllerAnalysis, out_dir) -> dict:
     ax.set_yscale('log')
     ax.set_xlabel('J_design')
     ax.set_ylabel('E_design')
-    ax.set_title(f'Best compromise on the design front, poles {c.poles}')
+    ax.set_title(f'Best compromise on the design front, {c.label}')
     ax.legend(fontsize=7)
-    return {'files': _save(fig, out_dir, _paper_name(c.poles, 1, 'best')),
-            'data': {'poles': list(c.poles), 'design': d.tolist(), 'best': best,
+    return {'files': _save(fig, out_dir, _paper_name(c, 1, 'best')),
+            'data': {'controller': c.label, 'design': d.tolist(), 'best': best,
                      'mu_best': c.best.mu}}
 
 
@@ -154,7 +151,7 @@ def spring_geometry(c: ControllerAnalysis, out_dir) -> dict:
     p = c.pseudo_front
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(p[:, 0], p[:, 1], 'r.-', label='pseudo front')
-    data = {'poles': list(c.poles), 'pseudo': p.tolist(), 'a': math.nan, 'two_b': math.nan}
+    data = {'controller': c.label, 'pseudo': p.tolist(), 'a': math.nan, 'two_b': math.nan}
     if c.spring is not None and c.head is not None:
         ax.axvline(c.head.actual_J, color='g', ls='--', label=f'2b = {2 * c.spring.b:.6g}')
         ax.axvline(c.best.actual_J, color='m', ls=':', label=f'2b - a, a = {c.spring.a:.6g}')
@@ -163,24 +160,33 @@ def spring_geometry(c: ControllerAnalysis, out_dir) -> dict:
     ax.set_xlim(c.best.actual_J - margin, (c.head.actual_J if c.head else p[0, 0]) + margin)
     ax.set_xlabel('actual cost')
     ax.set_ylabel('actual error')
-    ax.set_title(f'Spring model geometry, poles {c.poles}')
+    ax.set_title(f'Spring model geometry, {c.label}')
     ax.legend(fontsize=7)
     return {'files': _save(fig, out_dir, 'fig17_spring_geometry'), 'data': data}
 
 
 def spring_constants(controllers: list[ControllerAnalysis], out_dir) -> dict:
-    """Fig. 18: spring constant k (Eq. 34) against the pole speed |lambda|."""
+    """Fig. 18: spring constant k (Eq. 34) against |lambda|, one series per law family."""
     cs = sorted(controllers, key=lambda c: abs(c.lam))
-    lam = [abs(c.lam) for c in cs]
-    k = [c.spring.k if c.spring else math.nan for c in cs]
+    families: dict[str, list[ControllerAnalysis]] = {}
+    for c in cs:
+        families.setdefault(c.law, []).append(c)
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot(lam, k, 'ko-')
+    series = {}
+    for law, members in families.items():
+        lam = [abs(c.lam) for c in members]
+        k = [c.spring.k if c.spring else math.nan for c in members]
+        ax.plot(lam, k, 'o-', label=law)
+        series[law] = {'abs_lambda': lam, 'k': k, 'controllers': [c.label for c in members]}
     ax.set_yscale('log')
-    ax.set_xlabel('|lambda| (slower pole)')
+    ax.set_xlabel('|lambda| (equivalent eigenvalue, Eq. 28)')
     ax.set_ylabel('spring constant k')
     ax.set_title('Spring model of the pseudo fronts (Eq. 34)')
+    ax.legend(fontsize=7)
     return {'files': _save(fig, out_dir, 'fig18_spring_constants'),
-            'data': {'abs_lambda': lam, 'k': k, 'poles': [list(c.poles) for c in cs]}}
+            'data': {'abs_lambda': [abs(c.lam) for c in cs],
+                     'k': [c.spring.k if c.spring else math.nan for c in cs],
+                     'controllers': [c.label for c in cs], 'by_law': series}}
 
 
 def optimal_reference(controllers: list[ControllerAnalysis], out_dir) -> dict:
@@ -192,14 +198,14 @@ def optimal_reference(controllers: list[ControllerAnalysis], out_dir) -> dict:
         p = c.pseudo_front
         ax.plot(p[:, 0], p[:, 1], 'r.-', label='pseudo front')
         ax.plot([c.best.actual_J], [c.best.actual_E], 'k*', ms=10, label='best compromise')
-        entry = {'poles': list(c.poles), 'best': [c.best.actual_J, c.best.actual_E],
+        entry = {'controller': c.label, 'best': [c.best.actual_J, c.best.actual_E],
                  'optimal': None}
         if c.optimal is not None:
             ax.plot([c.optimal.actual_J], [c.optimal.actual_E], 'gD', label='closed-loop optimal')
             entry['optimal'] = [c.optimal.actual_J, c.optimal.actual_E]
         ax.set_xscale('log')
         ax.set_yscale('log')
-        ax.set_title(f'poles {c.poles}', fontsize=8)
+        ax.set_title(f'{c.label}', fontsize=8)
         ax.set_xlabel('actual cost')
         ax.legend(fontsize=6)
         data.append(entry)
@@ -207,7 +213,7 @@ def optimal_reference(controllers: list[ControllerAnalysis], out_dir) -> dict:
     return {'files': _save(fig, out_dir, 'beyond_closed_loop_optimal'), 'data': data}
 
 
-def estimators(comparison: dict, poles: tuple, out_dir) -> dict:
+def estimators(comparison: dict, label: str, out_dir) -> dict:
     """Beyond the paper: design and pseudo fronts with the eq24, eq29 and eq30 estimators."""
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, style in (('eq24', 'g'), ('eq29', 'b'), ('eq30', 'm')):
@@ -220,10 +226,10 @@ def estimators(comparison: dict, poles: tuple, out_dir) -> dict:
     ax.set_yscale('log')
     ax.set_xlabel('cost')
     ax.set_ylabel('error')
-    ax.set_title(f'Estimator comparison, poles {poles}')
+    ax.set_title(f'Estimator comparison, {label}')
     ax.legend(fontsize=6)
     return {'files': _save(fig, out_dir, 'beyond_estimators'),
-            'data': {'poles': list(poles), **comparison}}
+            'data': {'controller': label, **comparison}}
 
 
 def all_figures(controllers: list[ControllerAnalysis], records: dict, out_dir,
@@ -236,8 +242,8 @@ def all_figures(controllers: list[ControllerAnalysis], records: dict, out_dir,
            'fig18': spring_constants(controllers, out_dir),
            'optimal': optimal_reference(controllers, out_dir)}
     for c in controllers:
-        out[f'fronts_{pole_tag(c.poles)}'] = fronts(c, out_dir)
-        out[f'best_{pole_tag(c.poles)}'] = best_on_design(c, out_dir)
+        out[f'fronts_{c.tag}'] = fronts(c, out_dir)
+        out[f'best_{c.tag}'] = best_on_design(c, out_dir)
     if comparison:
-        out['estimators'] = estimators(comparison, demo.poles, out_dir)
+        out['estimators'] = estimators(comparison, demo.label, out_dir)
     return out

@@ -6,20 +6,44 @@ actual cost and error (experiment spec) from the recorded states and thrusts.
 """
 from dataclasses import dataclass, field
 
+from altitude_lqr.altitude_law import AltitudeLaw
+from altitude_lqr.law_registry import build_law
 import numpy as np
+
+from quad_sim import plant
+
+
+class ControllerNamed:
+    """Views of a ``controller`` dict (law, params, gains, controller_id, lambda)."""
+
+    controller: dict
+
+    @property
+    def controller_id(self) -> str:
+        """The controller id (law and parameter digest) the flight was flown with."""
+        return str(self.controller['controller_id'])
+
+    @property
+    def poles(self) -> tuple[float, float] | None:
+        """Pole pair (p1, p2) of a law parametrised by poles, else None."""
+        params = self.controller.get('params', {})
+        if 'p1' in params and 'p2' in params:
+            return float(params['p1']), float(params['p2'])
+        return None
 
 
 @dataclass
-class FlightRecord:
+class FlightRecord(ControllerNamed):
     """A flight between its ``flight_start`` and ``flight_end`` markers."""
 
     flight_id: int
     bag: str
     #: Design metrics the planner published for the reference flown (key/values, parsed):
-    #: at least mu, J_design, E_design, estimator, status, poles/lambda, design kind.
+    #: at least mu, J_design, E_design, estimator, status, lambda, controller, design kind.
     design: dict
-    #: Controller pole pair (p1, p2) in force during the flight.
-    poles: tuple[float, float]
+    #: Controller in force: law, params, gains, controller_id, lambda
+    #: (:func:`altitude_lqr.altitude_law.law_from_status`).
+    controller: dict
     reference_t_ns: np.ndarray   # (R,) int64 Path pose stamps
     reference_z: np.ndarray      # (R,) Path altitudes
     t_ns: np.ndarray             # (K+1,) int64 state stamps, 0 .. T
@@ -27,8 +51,16 @@ class FlightRecord:
     thrust: np.ndarray           # (K, 2) u1, u2 applied over each step
     end_status: str = 'ok'       # the flight_end marker's status
     problems: list[str] = field(default_factory=list)
-    #: Parsed values of the flight's markers: {'start': {...}, 'end': {...}} (added by H3).
+    #: Parsed values of the flight's markers: {'start': {...}, 'end': {...}}.
     markers: dict = field(default_factory=dict)
+    #: (R, 2) reference velocity and acceleration at the Path stamps (from the plan's knots),
+    #: None where the plan's knots are not known.
+    reference_rates: np.ndarray | None = None
+
+    def law(self) -> AltitudeLaw:
+        """The altitude law the flight was flown with (ValueError if it cannot be built)."""
+        model = plant.PlantParams(**self.controller.get('model', {}))
+        return build_law(self.controller['law'], self.controller['params'], model)
 
     @property
     def mu(self) -> float | None:

@@ -10,13 +10,12 @@ from dataclasses import dataclass, field
 import functools
 import math
 
-from altitude_lqr.gains import gains_from_poles
+from altitude_lqr.law_batch import replay_law
 from altitude_lqr.reference import ReferenceSamples
 import numpy as np
 from pareto_planner.reference import interpolation_matrix
 
-from altitude_lqr import control_laws
-from analysis.flight_record import FlightRecord
+from analysis.flight_record import ControllerNamed, FlightRecord
 from analysis.spring import SpringModel, spring_from_front
 from pareto_planner import estimators, metrics
 from quad_sim import plant, tracking
@@ -29,15 +28,23 @@ WEIGHTED_SUM = 'weighted_sum'
 CLOSED_LOOP_OPTIMAL = 'closed_loop_optimal'
 
 
+def controller_tag(controller: dict) -> str:
+    """Short file-name tag of a controller: 'p20_200' for the paper's law, else law + digest."""
+    params = controller.get('params', {})
+    if controller.get('law') == 'lqr_poles' and 'p1' in params and 'p2' in params:
+        return 'p' + '_'.join(f'{abs(params[k]):g}' for k in ('p1', 'p2'))
+    return str(controller.get('controller_id', 'unknown')).replace('-', '_')
+
+
 @dataclass
-class FlightMetrics:
+class FlightMetrics(ControllerNamed):
     """The numbers of one flight: design point (Eq. 32) and actual point (Eq. 11, error)."""
 
     flight_id: int
     bag: str
     kind: str
     mu: float | None
-    poles: tuple[float, float]
+    controller: dict          # law, params, gains, controller_id, lambda (FlightRecord)
     estimator: str
     J_design: float
     E_design: float
@@ -51,7 +58,8 @@ class FlightMetrics:
     def as_row(self) -> dict:
         """Flat dict for CSV/JSON output."""
         return {'flight_id': self.flight_id, 'bag': self.bag, 'kind': self.kind, 'mu': self.mu,
-                'p1': self.poles[0], 'p2': self.poles[1], 'estimator': self.estimator,
+                'law': self.controller.get('law'), 'controller_id': self.controller_id,
+                'estimator': self.estimator,
                 'J_design': self.J_design, 'E_design': self.E_design,
                 'J_design_path': self.J_design_path, 'E_design_path': self.E_design_path,
                 'actual_J': self.actual_J,
@@ -102,9 +110,12 @@ def knot_profile_from_samples(t: np.ndarray, z: np.ndarray, knots: int,
 
 
 def _reference_at(record: FlightRecord) -> tuple[np.ndarray, list[str]]:
-    """Reference samples at the state stamps, looked up as the controller node does."""
-    ref, exact = ReferenceSamples(record.reference_t_ns, record.reference_z).sample_many(
-        record.t_ns)
+    """Reference samples (r, v_ref, a_ref) at the state stamps, as the controller looks up."""
+    rates = record.reference_rates
+    samples = ReferenceSamples(record.reference_t_ns, record.reference_z,
+                               None if rates is None else rates[:, 0],
+                               None if rates is None else rates[:, 1])
+    ref, exact = samples.sample_all_many(record.t_ns)
     return ref, [] if exact else ['state stamps not all on reference stamps: '
                                   'reference interpolated']
 
@@ -134,15 +145,19 @@ def flight_metrics(record: FlightRecord) -> FlightMetrics:
     acc = plant.accelerations(record.state[:-1], record.thrust[:, 0], record.thrust[:, 1])
     ref, ref_problems = _reference_at(record)
     problems += ref_problems
-    gains = gains_from_poles(*record.poles)
-    u1, u2 = control_laws.rotor_thrusts(record.state[:-1], ref[:-1], gains)
+    law = record.law()
+    if law.uses_reference_rates and record.reference_rates is None:
+        problems.append(f'law {law.name} uses the reference rates but the plan\'s knots are '
+                        'not recorded: thrust check without them')
+    u1, u2 = replay_law(law, record.state[:-1], ref[:-1], dt)
     thrust_gap = float(np.max(np.abs(np.stack([u1, u2], axis=-1) - record.thrust)))
     if not thrust_gap <= THRUST_ATOL:
-        problems.append(f'recorded thrust is not the controller law (Eqs. 13-16) on the '
-                        f'recorded state and reference (max |difference| {thrust_gap:.3g} N): '
-                        f'reference or poles do not belong to this flight')
+        problems.append(f'recorded thrust is not the controller law {law.spec} with the PD '
+                        f'of Eqs. (15)-(16) on the recorded state and reference (max |difference| '
+                        f'{thrust_gap:.3g} N): reference or controller do not belong to this '
+                        f'flight')
     actual_j = float(tracking.actual_cost(acc, dt))
-    actual_e = float(tracking.actual_error(ref, record.state[:, plant.Y], dt))
+    actual_e = float(tracking.actual_error(ref[:, 0], record.state[:, plant.Y], dt))
     j_design = float(design.get('J_design', math.nan))
     e_design = float(design.get('E_design', math.nan))
     j_path = e_path = math.nan
@@ -167,21 +182,18 @@ def flight_metrics(record: FlightRecord) -> FlightMetrics:
                             f'{recomputed!r}')
     return FlightMetrics(
         flight_id=record.flight_id, bag=record.bag, kind=kind,
-        mu=record.mu if kind == WEIGHTED_SUM else None,
-        poles=(float(record.poles[0]), float(record.poles[1])),
+        mu=record.mu if kind == WEIGHTED_SUM else None, controller=dict(record.controller),
         estimator=str(design.get('estimator', '')), J_design=j_design, E_design=e_design,
         J_design_path=j_path, E_design_path=e_path, actual_J=actual_j, actual_E=actual_e,
         steps=steps, problems=problems)
 
 
 @dataclass
-class ControllerAnalysis:
-    """One pole pair: design front, pseudo front, best compromise, spring (Eq. 34)."""
+class ControllerAnalysis(ControllerNamed):
+    """One controller: design front, pseudo front, best compromise, spring (Eq. 34)."""
 
-    poles: tuple[float, float]
+    controller: dict                    # law, params, gains, controller_id, lambda
     lam: float
-    k1: float
-    k2: float
     sweep: list[FlightMetrics]          # weighted-sum flights, one per mu, sorted by mu
     best: FlightMetrics
     head: FlightMetrics | None          # mu = 0
@@ -189,6 +201,22 @@ class ControllerAnalysis:
     optimal: FlightMetrics | None       # closed-loop-optimal reference, if flown
     flights: int
     problems: list[str] = field(default_factory=list)
+
+    @property
+    def law(self) -> str:
+        """The law's name (its family for Results 1-3)."""
+        return str(self.controller['law'])
+
+    @property
+    def label(self) -> str:
+        """Human name: the SPEC without defaulted optional parameters."""
+        params = ','.join(f'{k}={v:g}' for k, v in self.controller.get('params', {}).items())
+        return f'{self.law}:{params}'
+
+    @property
+    def tag(self) -> str:
+        """File-name tag (:func:`controller_tag`)."""
+        return controller_tag(self.controller)
 
     @property
     def design_front(self) -> np.ndarray:
@@ -207,11 +235,11 @@ class ControllerAnalysis:
 
 
 def analyse_controller(flights: list[FlightMetrics]) -> ControllerAnalysis:
-    """Combine the flights of one pole pair into its fronts, best compromise and spring."""
+    """Combine the flights of one controller into its fronts, best compromise and spring."""
     if not flights:
         raise ValueError('no flights for this controller')
-    poles = flights[0].poles
-    gains = gains_from_poles(*poles)
+    controller = flights[0].controller
+    name = controller_tag(controller)
     problems: list[str] = []
     by_mu: dict[float, FlightMetrics] = {}
     optimal = None
@@ -222,25 +250,29 @@ def analyse_controller(flights: list[FlightMetrics]) -> ControllerAnalysis:
             by_mu[f.mu] = f
     sweep = [by_mu[mu] for mu in sorted(by_mu)]
     if not sweep:
-        raise ValueError(f'poles {poles}: no weighted-sum flight')
+        raise ValueError(f'{name}: no weighted-sum flight')
     best = min(sweep, key=lambda f: f.actual_J)
     head = by_mu.get(0.0)
     spring = None
     if head is None:
-        problems.append(f'poles {poles}: no flight at mu = 0: spring model not available')
+        problems.append(f'{name}: no flight at mu = 0: spring model not available')
     else:
         try:
             spring = spring_from_front(head.actual_J, best.actual_J)
         except ValueError as exc:
-            problems.append(f'poles {poles}: {exc}')
-    return ControllerAnalysis(poles=poles, lam=gains.equivalent_eigenvalue, k1=gains.k1,
-                              k2=gains.k2, sweep=sweep, best=best, head=head, spring=spring,
+            problems.append(f'{name}: {exc}')
+    return ControllerAnalysis(controller=controller, lam=float(controller['lambda']),
+                              sweep=sweep, best=best, head=head, spring=spring,
                               optimal=optimal, flights=len(flights), problems=problems)
 
 
-def group_by_poles(flights: list[FlightMetrics]) -> list[list[FlightMetrics]]:
-    """Flights grouped per pole pair, slowest pair (smallest |lambda|) first."""
-    groups: dict[tuple[float, float], list[FlightMetrics]] = {}
+def group_by_controller(flights: list[FlightMetrics]) -> list[list[FlightMetrics]]:
+    """Flights grouped per controller id; by law, then slowest (smallest |lambda|) first."""
+    groups: dict[str, list[FlightMetrics]] = {}
     for f in flights:
-        groups.setdefault(f.poles, []).append(f)
-    return [groups[p] for p in sorted(groups, key=lambda p: -max(p))]
+        groups.setdefault(f.controller_id, []).append(f)
+
+    def order(cid: str):
+        c = groups[cid][0].controller
+        return (c['law'] != 'lqr_poles', c['law'], abs(float(c['lambda'])), cid)
+    return [groups[c] for c in sorted(groups, key=order)]

@@ -32,6 +32,7 @@ from rclpy.qos import (
 )
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 import yaml
 
 from quad_sim import interface
@@ -50,7 +51,10 @@ STUDY_TOPICS: dict[str, tuple[type, QoSProfile]] = {
     interface.DESIGN_METRICS_TOPIC: (DiagnosticStatus, interface.LATCHED_QOS),
     interface.CONTROLLER_STATUS_TOPIC: (DiagnosticStatus, interface.LATCHED_QOS),
     interface.FLIGHT_EVENTS_TOPIC: (DiagnosticStatus, interface.EVENTS_QOS),
+    interface.REFERENCE_KNOTS_TOPIC: (JointTrajectory, interface.LATCHED_QOS),
 }
+#: Study topics a bag may lack (recorded by newer graphs only, or only used by some laws).
+OPTIONAL_TOPICS = frozenset({interface.REFERENCE_KNOTS_TOPIC})
 
 _PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
                'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}

@@ -1,7 +1,9 @@
-"""The paper's Results 1-3 (Section VI) evaluated with numbers across the pole pairs.
+"""The paper's Results 1-3 (Section VI) evaluated with numbers across the controllers of a law.
 
-Controllers are ordered by pole speed |lambda| (lambda = the slower pole). Each result is a
-measure per controller and a monotonicity check across the ordered controllers:
+Results are checked within each law family (all ``lqr_poles`` controllers, all ``pid``
+ones, ...), controllers ordered by their speed |lambda| (lambda = the equivalent first-order
+eigenvalue, Eq. 28; the slower pole for the paper's law). Each result is a measure per
+controller and a monotonicity check across the ordered controllers:
 
 - Result 1, 'the designed cost becomes closer to the real cost': the mean relative cost gap
   ``|actual_J - J_design| / J_design`` over the mu flown for every controller (the common
@@ -57,9 +59,17 @@ def _trend(values: list[float], increasing: bool) -> dict:
             'ratios': ratios}
 
 
+def evaluate_by_law(controllers: list[ControllerAnalysis]) -> dict[str, dict]:
+    """Results 1-3 of each law family: {law: :func:`evaluate_results` of its controllers}."""
+    families: dict[str, list[ControllerAnalysis]] = {}
+    for c in controllers:
+        families.setdefault(c.law, []).append(c)
+    return {law: evaluate_results(cs) for law, cs in families.items()}
+
+
 def evaluate_results(controllers: list[ControllerAnalysis]) -> dict:
     """Results 1-3 with their numbers; ``controllers`` in any order (sorted by |lambda|)."""
-    ordered = sorted(controllers, key=lambda c: abs(c.lam))
+    ordered = sorted(controllers, key=lambda c: (abs(c.lam), c.controller_id))
     lambdas = [c.lam for c in ordered]
     common = set.intersection(*(set(c.mus.tolist()) for c in ordered))
     common = common if len(common) >= 3 else None
@@ -73,18 +83,20 @@ def evaluate_results(controllers: list[ControllerAnalysis]) -> dict:
         values = [measure(c) for c in ordered]
         trend = _trend(values, increasing)
         out[key] = {'holds': trend['holds'], 'statement': text, 'measure': name,
-                    'lambda': lambdas, 'values': values,
+                    'law': ordered[0].law, 'lambda': lambdas,
+                    'controller_ids': [c.controller_id for c in ordered], 'values': values,
                     'direction': 'increasing' if increasing else 'decreasing',
                     'min_neighbour_ratio': trend['min_ratio'],
                     'neighbour_ratios': trend['ratios']}
     return out
 
 
-def per_controller_results(c: ControllerAnalysis, all_results: dict) -> dict:
-    """The slice of ``all_results`` for controller ``c`` (its own measure values)."""
+def per_controller_results(c: ControllerAnalysis, by_law: dict) -> dict:
+    """The slice of its family's results (:func:`evaluate_by_law`) for controller ``c``."""
     out = {}
-    for key, res in all_results.items():
-        idx = res['lambda'].index(c.lam) if c.lam in res['lambda'] else None
+    for key, res in by_law.get(c.law, {}).items():
+        ids = res['controller_ids']
+        idx = ids.index(c.controller_id) if c.controller_id in ids else None
         out[key] = {'holds': res['holds'], 'measure': res['measure'],
                     'value': res['values'][idx] if idx is not None else math.nan,
                     'min_neighbour_ratio': res['min_neighbour_ratio']}

@@ -1,8 +1,10 @@
 """Outputs of an analysis: summary.json, one front CSV per controller, report.md.
 
-summary.json keys follow issue 4: ``estimator``, ``knots``, ``rate_hz``, ``controllers``
-(per pole pair: poles, lambda, k1, k2, design/actual J and E at mu = 0 and at the best
-compromise, mu_best, spring a/b/k (Eq. 34), optimal_reference, flights, results), plus
+summary.json keys: ``estimator``, ``knots``, ``rate_hz``, ``controllers`` (per controller:
+law, params, controller_id, gains, poles (for laws of a pole pair, else null), lambda, k1, k2,
+design/actual J and E at mu = 0 and at the best compromise, mu_best, spring a/b/k (Eq. 34),
+optimal_reference, flights, results), ``results`` (Results 1-3 of the paper's law family,
+``lqr_poles``, when present, else of the first family), ``results_by_law``, plus
 ``complete`` and ``problems`` so that a partial analysis always says so.
 """
 import csv
@@ -11,7 +13,6 @@ import math
 import os
 import pathlib
 
-from analysis.figures import pole_tag
 from analysis.frontier import ControllerAnalysis, FlightMetrics
 from analysis.paper_results import per_controller_results
 
@@ -40,12 +41,16 @@ def _point(f: FlightMetrics | None) -> dict:
             'actual_E': f.actual_E, 'mu': f.mu}
 
 
-def controller_summary(c: ControllerAnalysis, results: dict) -> dict:
-    """The summary.json object of one controller (keys of issue 4)."""
+def controller_summary(c: ControllerAnalysis, by_law: dict) -> dict:
+    """The summary.json object of one controller."""
     head, best = _point(c.head), _point(c.best)
     spring = c.spring
+    gains = c.controller.get('gains', {})
     return {
-        'poles': list(c.poles), 'lambda': c.lam, 'k1': c.k1, 'k2': c.k2,
+        'law': c.law, 'params': dict(c.controller.get('params', {})),
+        'controller_id': c.controller_id, 'label': c.label, 'gains': dict(gains),
+        'poles': list(c.poles) if c.poles else None, 'lambda': c.lam,
+        'k1': gains.get('k1', math.nan), 'k2': gains.get('k2', math.nan),
         'design_J0': head['J_design'], 'design_E0': head['E_design'],
         'actual_J0': head['actual_J'], 'actual_E0': head['actual_E'],
         'mu_best': best['mu'], 'actual_J_best': best['actual_J'],
@@ -59,22 +64,24 @@ def controller_summary(c: ControllerAnalysis, results: dict) -> dict:
             'actual_E': c.optimal.actual_E if c.optimal else math.nan,
             'J_design': c.optimal.J_design if c.optimal else math.nan},
         'flights': c.flights, 'sweep_points': len(c.sweep),
-        'results': per_controller_results(c, results),
-        'csv': f'front_{pole_tag(c.poles)}.csv', 'problems': list(c.problems)}
+        'results': per_controller_results(c, by_law),
+        'csv': f'front_{c.tag}.csv', 'problems': list(c.problems)}
 
 
-def build_summary(controllers: list[ControllerAnalysis], results: dict, meta: dict,
+def build_summary(controllers: list[ControllerAnalysis], by_law: dict, meta: dict,
                   problems: list[str], skipped: list[str]) -> dict:
     """The whole summary: meta (estimator, knots, rate_hz, bags, ...) and per controller."""
     all_problems = list(problems) + [p for c in controllers for p in c.problems]
+    main = by_law.get('lqr_poles') or next(iter(by_law.values()), {})
     return _clean({**meta, 'complete': not all_problems and not skipped,
-                   'problems': all_problems, 'skipped': list(skipped), 'results': results,
-                   'controllers': [controller_summary(c, results) for c in controllers]})
+                   'problems': all_problems, 'skipped': list(skipped), 'results': main,
+                   'results_by_law': by_law,
+                   'controllers': [controller_summary(c, by_law) for c in controllers]})
 
 
 def write_csv(c: ControllerAnalysis, out_dir: str | os.PathLike) -> str:
     """One CSV of the design and pseudo front of a controller, one row per mu."""
-    path = pathlib.Path(out_dir) / f'front_{pole_tag(c.poles)}.csv'
+    path = pathlib.Path(out_dir) / f'front_{c.tag}.csv'
     with open(path, 'w', newline='') as fh:
         writer = csv.writer(fh)
         writer.writerow(CSV_COLUMNS)
@@ -133,7 +140,7 @@ def write_report(summary: dict, figures: dict, out_dir: str | os.PathLike) -> st
     lines += [f'Estimator `{summary.get("estimator")}`, knots N = {summary.get("knots")}, '
               f'controller rate {summary.get("rate_hz")} Hz; source: '
               f'{", ".join(summary.get("bags", [])) or summary.get("source", "")}.', '']
-    cols = ('poles', 'lambda', 'k1', 'k2', 'design_J0', 'actual_J0', 'mu_best',
+    cols = ('label', 'lambda', 'design_J0', 'actual_J0', 'mu_best',
             'design_J_best', 'actual_J_best', 'actual_E_best', 'spring_a', 'spring_b',
             'spring_k', 'flights')
     lines += ['## Numbers per controller', '',
@@ -143,16 +150,19 @@ def write_report(summary: dict, figures: dict, out_dir: str | os.PathLike) -> st
         lines.append('| ' + ' | '.join(_fmt(c[k]) for k in cols) + ' | '
                      + _fmt(c['optimal_reference']['actual_J']) + ' |')
     lines += ['', '## The paper\'s results, with numbers', '',
-              'Controllers ordered by pole speed |lambda|. "min neighbour ratio" is the '
-              'smallest factor between neighbouring controllers in the claimed direction '
-              '(> 1 where the claim holds).', '']
-    for key, res in summary.get('results', {}).items():
-        vals = ', '.join(f'{_fmt(v)} (lambda {_fmt(lam)})'
-                         for v, lam in zip(res['values'], res['lambda'], strict=True))
-        lines.append(f'- **{key}** ({res["statement"]}): measure `{res["measure"]}` should be '
-                     f'{res["direction"]} with pole speed: {vals}. '
-                     f'**{"holds" if res["holds"] else "does not hold"}**, min neighbour ratio '
-                     f'{_fmt(res["min_neighbour_ratio"])}.')
+              'Per law family, controllers ordered by speed |lambda|. "min neighbour ratio" is '
+              'the smallest factor between neighbouring controllers in the claimed direction '
+              '(> 1 where the claim holds; a family of one controller has no trend).', '']
+    for law, results in summary.get('results_by_law', {}).items():
+        lines += [f'### Law `{law}`', '']
+        for key, res in results.items():
+            vals = ', '.join(f'{_fmt(v)} (lambda {_fmt(lam)})'
+                             for v, lam in zip(res['values'], res['lambda'], strict=True))
+            lines.append(f'- **{key}** ({res["statement"]}): measure `{res["measure"]}` should '
+                         f'be {res["direction"]} with speed: {vals}. '
+                         f'**{"holds" if res["holds"] else "does not hold"}**, min neighbour '
+                         f'ratio {_fmt(res["min_neighbour_ratio"])}.')
+        lines.append('')
     lines += ['', 'Measures: result1 = mean over the sweep mu common to all controllers of '
               '|actual_J - J_design| / J_design; result2 = (J_design(best) - J_design(mu=0)) / '
               'J_design(mu=0), the best point\'s relative distance from the head of the design '

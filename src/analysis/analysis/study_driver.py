@@ -1,10 +1,11 @@
 """Driver node of the live study: sets parameters, waits for the graph, flies, measures.
 
 The node talks to the graph only through its public interface (:mod:`quad_sim.interface`):
-it sets the controller's poles and the planner's lambda/poles/mu/design through the ROS
+it sets the controller's law and the planner's controller/mu/design through the ROS
 parameter services (rcl_interfaces/srv/SetParameters), waits for the planner's new
 ``design_metrics`` (new plan_id, status ok, the requested values) and for the controller's
-``controller_status`` to name the same reference digest, calls ``start_flight`` and collects
+``controller_status`` to name the same controller id and reference digest (with the
+reference rates where the law uses them), calls ``start_flight`` and collects
 the flight's states and thrusts until its ``flight_end``. The actual cost and error it hands
 back are computed by :func:`analysis.frontier.flight_metrics` on what it received, the same
 function the bag analysis uses. Spun by its own EventsExecutor, always with a timeout.
@@ -13,15 +14,18 @@ from dataclasses import dataclass
 import re
 import time
 
+from altitude_lqr.altitude_law import AltitudeLaw, law_from_status
+from altitude_lqr.reference import reference_with_rates
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry, Path
 import numpy as np
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
 
 from analysis.flight_record import FlightRecord
 from analysis.frontier import FlightMetrics, flight_metrics
@@ -32,24 +36,11 @@ RECORDER_STATUS_TOPIC = '/recorder/status'
 PLANNER = '/planner'
 CONTROLLER = '/controller'
 
-
-#: DiagnosticStatus values that are text even when they look like numbers.
-TEXT_KEYS = frozenset({'reference_digest', 'status', 'design', 'estimator', 'solver_path'})
-
-
-def parse_values(msg: DiagnosticStatus) -> dict:
-    """The values of a DiagnosticStatus, numbers parsed (lossless: written with repr)."""
-    out = {}
-    for key, text in interface.key_values(msg).items():
-        try:
-            out[key] = text if key in TEXT_KEYS else float(text)
-        except ValueError:
-            out[key] = text
-    return out
+parse_values = interface.parse_status
 
 
 @dataclass
-class Flown:
+class LiveFlight:
     """One flight flown by the driver: the record it saw and its metrics."""
 
     record: FlightRecord
@@ -69,6 +60,7 @@ class StudyDriver(Node):
         self.metrics: dict | None = None
         self.status: dict | None = None
         self.path: Path | None = None
+        self.knots: dict[int, tuple] = {}
         self._states: list[Odometry] = []
         self._thrusts: list[JointState] = []
         self._events: list[DiagnosticStatus] = []
@@ -87,13 +79,16 @@ class StudyDriver(Node):
                                  self._on_status, interface.LATCHED_QOS)
         self.create_subscription(Path, interface.REFERENCE_TOPIC, self._on_path,
                                  interface.LATCHED_QOS)
+        self.create_subscription(JointTrajectory, interface.REFERENCE_KNOTS_TOPIC,
+                                 self._on_knots, interface.LATCHED_QOS)
         self.create_subscription(Odometry, interface.STATE_TOPIC, self._states.append,
                                  interface.STREAM_QOS)
         self.create_subscription(JointState, interface.THRUST_TOPIC, self._thrusts.append,
                                  interface.STREAM_QOS)
         self.create_subscription(DiagnosticStatus, interface.FLIGHT_EVENTS_TOPIC,
                                  self._events.append, interface.EVENTS_QOS)
-        self._set = {node: self.create_client(SetParameters, f'{node}/set_parameters')
+        self._set = {node: self.create_client(SetParametersAtomically,
+                                              f'{node}/set_parameters_atomically')
                      for node in (PLANNER, CONTROLLER)}
         self._start = self.create_client(Trigger, interface.START_FLIGHT_SERVICE)
 
@@ -109,6 +104,15 @@ class StudyDriver(Node):
     def _on_path(self, msg: Path) -> None:
         self.path = msg
         self.latched_counts[interface.REFERENCE_TOPIC] += 1
+
+    def _on_knots(self, msg: JointTrajectory) -> None:
+        try:
+            self.knots[interface.ns_from_time(msg.header.stamp)] = interface.trajectory_to_knots(
+                msg)
+        except ValueError:
+            return
+        for old in sorted(self.knots)[:-4]:
+            del self.knots[old]
 
     def _on_recorder(self, msg: DiagnosticStatus) -> None:
         self.recorder_status = parse_values(msg)
@@ -126,7 +130,7 @@ class StudyDriver(Node):
     def wait_for_graph(self) -> None:
         """Wait for the parameter services, the sim's services and the 1 kHz topics."""
         for node, client in self._set.items():
-            self.spin_until(client.service_is_ready, f'{node}/set_parameters')
+            self.spin_until(client.service_is_ready, f'{node}/set_parameters_atomically')
         self.spin_until(self._start.service_is_ready, interface.START_FLIGHT_SERVICE)
         self.spin_until(lambda: (self.count_publishers(interface.THRUST_TOPIC) >= 1
                                  and self.count_subscribers(interface.STATE_TOPIC) >= 2
@@ -136,30 +140,37 @@ class StudyDriver(Node):
                         'the latched design_metrics and controller_status')
 
     def set_parameters(self, node: str, values: dict) -> None:
-        """Set parameters of ``node`` in one request; RuntimeError with the refusal reason."""
-        request = SetParameters.Request()
+        """Set parameters of ``node`` atomically; RuntimeError with the refusal reason.
+
+        Atomic: the node validates the combination (a law and its gains together), never an
+        intermediate one.
+        """
+        request = SetParametersAtomically.Request()
         request.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
         future = self._set[node].call_async(request)
-        self.spin_until(future.done, f'{node}/set_parameters')
-        for name, result in zip(values, future.result().results, strict=True):
-            if not result.successful:
-                raise RuntimeError(f'{node} refused {name}={values[name]!r}: {result.reason}')
+        self.spin_until(future.done, f'{node}/set_parameters_atomically')
+        result = future.result().result
+        if not result.successful:
+            raise RuntimeError(f'{node} refused {values}: {result.reason}')
 
-    def configure(self, poles: tuple[float, float], mu: float = 0.0,
-                  design: str = 'weighted_sum', error_weight: float = 0.0) -> dict:
+    def configure(self, law: AltitudeLaw, mu: float = 0.0, design: str = 'weighted_sum',
+                  error_weight: float = 0.0) -> dict:
         """Set controller and planner for one flight; return the design metrics in force.
 
-        Waits for design_metrics with a new plan_id, status ok and the requested values, and
-        for controller_status with the same poles and reference digest.
+        Sets the controller's law only when its status names another controller id; waits
+        for design_metrics with a new plan_id, status ok and the requested values, and for
+        controller_status with the same controller id and reference digest.
         """
-        p1, p2 = float(poles[0]), float(poles[1])
+        cid = law.controller_id
         ctrl = self.status or {}
-        if (ctrl.get('p1'), ctrl.get('p2')) != (p1, p2):
-            self.set_parameters(CONTROLLER, {'poles': [p1, p2]})
-        wanted = {'p1': p1, 'p2': p2, 'design': design}
+        if ctrl.get('controller_id') != cid:
+            values = {'law': law.name}
+            values.update({f'{law.name}.{k}': float(v) for k, v in law.values.items()})
+            self.set_parameters(CONTROLLER, values)
+        wanted = {'controller_id': cid, 'design': design}
         if design == 'weighted_sum':
             wanted['mu'] = float(mu)
-        params = {'poles': [p1, p2], 'lambda': 0.0, 'design': design, 'mu': float(mu),
+        params = {'controller': law.spec, 'lambda': 0.0, 'design': design, 'mu': float(mu),
                   'error_weight': float(error_weight)}
         old = self.metrics or {}
         same = all(old.get(k) == v for k, v in wanted.items()) and old.get('status') == 'optimal'
@@ -172,16 +183,18 @@ class StudyDriver(Node):
             if m is None or m.get('plan_id') == previous_id:
                 return False
             if m.get('status') == 'failed':
-                raise RuntimeError(f'planner failed for poles {poles} mu {mu}: {m}')
+                raise RuntimeError(f'planner failed for {law.spec} mu {mu}: {m}')
             return all(m.get(k) == v for k, v in wanted.items())
-        self.spin_until(planned, f'design_metrics for poles {poles} mu {mu} ({design})')
+        self.spin_until(planned, f'design_metrics for {law.spec} mu {mu} ({design})')
         digest = self.metrics['reference_digest']
+        rates = 'yes' if law.uses_reference_rates else 'unused'
         self.spin_until(lambda: (self.status is not None
                                  and self.status.get('reference_digest') == digest
-                                 and (self.status.get('p1'), self.status.get('p2')) == (p1, p2)
+                                 and self.status.get('controller_id') == cid
+                                 and self.status.get('reference_rates') == rates
                                  and self.path is not None
                                  and interface.path_digest(self.path) == digest),
-                        f'controller_status tracking reference {digest} with poles {poles}')
+                        f'controller_status tracking reference {digest} with {law.spec}')
         return dict(self.metrics)
 
     def start_recording(self) -> None:
@@ -206,12 +219,13 @@ class StudyDriver(Node):
         self.spin_until(caught_up, f'the recorder to receive the latched topics '
                         f'{self.latched_counts}')
 
-    def fly(self) -> Flown:
+    def fly(self) -> LiveFlight:
         """Start a flight, collect it until its flight_end, and measure it."""
         if self.recorder:
             self.wait_recorder_latched()
         metrics = dict(self.metrics)
         path = self.path
+        controller = law_from_status(self.status or {})
         self._states.clear()
         self._thrusts.clear()
         future = self._start.call_async(Trigger.Request())
@@ -245,20 +259,26 @@ class StudyDriver(Node):
                             timeout=self.timeout + 60.0)
         if end.get('status', 'ok') != 'ok':
             raise RuntimeError(f'flight {flight_id} ended with status {end.get("status")}')
-        record = self._record(flight_id, metrics, path, steps)
-        return Flown(record=record, metrics=flight_metrics(record), end=end)
+        record = self._record(flight_id, metrics, controller, path, steps)
+        return LiveFlight(record=record, metrics=flight_metrics(record), end=end)
 
-    def _record(self, flight_id: int, metrics: dict, path: Path, steps: int) -> FlightRecord:
+    def _record(self, flight_id: int, metrics: dict, controller: dict, path: Path,
+                steps: int) -> FlightRecord:
         state_by_ns = {interface.ns_from_time(m.header.stamp): m for m in self._states}
         thrust_by_ns = {interface.ns_from_time(m.header.stamp): m for m in self._thrusts}
         t_ns = np.array(sorted(state_by_ns), dtype=np.int64)[:steps + 1]
         state = np.array([interface.odometry_to_state(state_by_ns[t]) for t in t_ns])
         thrust = np.array([interface.joint_state_to_thrust(thrust_by_ns[t]) for t in t_ns[:-1]])
         ref_t, ref_z = interface.path_to_reference(path)
+        knots = self.knots.get(interface.path_issued_ns(path))
+        rates = None
+        if knots is not None:
+            samples = reference_with_rates(ref_t, ref_z, knots[0], knots[2])
+            rates = np.stack([samples.v, samples.a], axis=-1)
         return FlightRecord(flight_id=flight_id, bag='live', design=metrics,
-                            poles=(float(metrics['p1']), float(metrics['p2'])),
-                            reference_t_ns=ref_t, reference_z=ref_z, t_ns=t_ns, state=state,
-                            thrust=thrust, end_status='ok')
+                            controller=controller, reference_t_ns=ref_t, reference_z=ref_z,
+                            t_ns=t_ns, state=state, thrust=thrust, end_status='ok',
+                            reference_rates=rates)
 
     def close(self) -> None:
         """Destroy the node (the caller shuts rclpy down)."""

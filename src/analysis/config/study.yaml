@@ -4,8 +4,8 @@
 planner:
   ros__parameters:
     mu: 0.0
-    poles: [-20.0, -200.0]
-    lambda: 0.0            # 0.0: the slower pole of `poles`
+    controller: 'lqr_poles:p1=-20,p2=-200'   # the controller the design is for
+    lambda: 0.0            # 0.0: the law's equivalent eigenvalue (lqr_poles: slower pole)
     estimator: eq29
     knots: 60
     horizon: 1.0
@@ -14,7 +14,10 @@ planner:
     design: weighted_sum
 controller:
   ros__parameters:
-    poles: [-20.0, -200.0]
+    law: lqr_poles
+    lqr_poles:
+      p1: -20.0            # ROS parameters are typed: write floats
+      p2: -200.0
 sim:
   ros__parameters:
     mode: lockstep
@@ -23,7 +26,8 @@ sim:
     command_timeout: 2.0
 experiment:
   ros__parameters:
-    # the paper's four eigenvalue pairs, flattened [p1, p2, p1, p2, ...]
-    poles: [-10.0, -100.0, -20.0, -200.0, -30.0, -300.0, -50.0, -500.0]
+    # the controllers studied (law:name=value,...): the paper's law at its four pairs
+    controllers: ['lqr_poles:p1=-10,p2=-100', 'lqr_poles:p1=-20,p2=-200',
+                  'lqr_poles:p1=-30,p2=-300', 'lqr_poles:p1=-50,p2=-500']
     sweep_points: 41
     search_tol: 1.0e-6

@@ -2,9 +2,10 @@
 import json
 import pathlib
 
-from altitude_lqr.gains import gains_from_poles
+from altitude_lqr.altitude_law import status_values
 from analysis.bag_writer import BagWriter
-from analysis.frontier import analyse_controller, flight_metrics, group_by_poles
+from analysis.frontier import analyse_controller, flight_metrics, group_by_controller
+from analysis.study import pole_specs
 import pytest
 from rclpy.serialization import serialize_message
 
@@ -32,10 +33,9 @@ def write_bag(path: pathlib.Path, records, drop_end: set = frozenset(),
     for rec in records:
         path_msg = interface.reference_to_path(rec.reference_t_ns * 1e-9, rec.reference_z)
         digest = interface.path_digest(path_msg)
-        g = gains_from_poles(*rec.poles)
         put(interface.CONTROLLER_STATUS_TOPIC, interface.status_message('controller_status', {
-            'p1': g.p1, 'p2': g.p2, 'k1': g.k1, 'k2': g.k2, 'lambda': g.equivalent_eigenvalue,
-            'reference_digest': digest, 'reference_poses': len(path_msg.poses)}))
+            **status_values(rec.law()), 'reference_digest': digest,
+            'reference_poses': len(path_msg.poses)}))
         put(interface.DESIGN_METRICS_TOPIC, interface.status_message(
             'design_metrics', {**rec.design, 'reference_digest': digest}))
         put(interface.REFERENCE_TOPIC, path_msg)
@@ -57,7 +57,7 @@ def write_bag(path: pathlib.Path, records, drop_end: set = frozenset(),
 
 @pytest.fixture(scope='module')
 def flights():
-    settings = offline_study.StudySettings(poles=POLES, mus=MUS)
+    settings = offline_study.StudySettings(controllers=pole_specs(POLES), mus=MUS)
     return offline_study.run_offline_study(settings).records
 
 
@@ -76,7 +76,7 @@ def test_analyze_equals_offline_engine(good_bag, flights, tmp_path, capsys):
     summary = _summary(tmp_path)
     assert summary['complete'] is True and summary['problems'] == []
     offline = {c.poles: c for c in (analyse_controller(g) for g in
-                                    group_by_poles([flight_metrics(r) for r in flights]))}
+                                    group_by_controller([flight_metrics(r) for r in flights]))}
     assert len(summary['controllers']) == 2
     for c in summary['controllers']:
         ref = offline[tuple(c['poles'])]

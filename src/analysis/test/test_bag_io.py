@@ -21,7 +21,7 @@ STEPS = 1000
 DT = 1e-3
 T0 = 1_700_000_000_000_000_000   # receive times: some wall-clock epoch [ns]
 LATCHED = {interface.REFERENCE_TOPIC, interface.DESIGN_METRICS_TOPIC,
-           interface.CONTROLLER_STATUS_TOPIC}
+           interface.CONTROLLER_STATUS_TOPIC, interface.REFERENCE_KNOTS_TOPIC}
 
 
 def flight_data(scale: float, poles=(-20.0, -200.0)):
@@ -124,7 +124,8 @@ def test_rosbags_reads_bag_directory(tmp_path):
             interface.REFERENCE_TOPIC: 'nav_msgs/msg/Path',
             interface.DESIGN_METRICS_TOPIC: 'diagnostic_msgs/msg/DiagnosticStatus',
             interface.CONTROLLER_STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticStatus',
-            interface.FLIGHT_EVENTS_TOPIC: 'diagnostic_msgs/msg/DiagnosticStatus'}
+            interface.FLIGHT_EVENTS_TOPIC: 'diagnostic_msgs/msg/DiagnosticStatus',
+            interface.REFERENCE_KNOTS_TOPIC: 'trajectory_msgs/msg/JointTrajectory'}
         counts = {c.topic: c.msgcount for c in reader.connections}
         assert counts[interface.STATE_TOPIC] == 2002 and counts[interface.THRUST_TOPIC] == 2002
         assert counts[interface.FLIGHT_EVENTS_TOPIC] == 4

@@ -1,5 +1,6 @@
 """Figures: files exist and the plotted data are the analysis' numbers, non-trivial."""
-from analysis.frontier import analyse_controller, flight_metrics, group_by_poles
+from analysis.frontier import analyse_controller, flight_metrics, group_by_controller
+from analysis.study import pole_specs
 import numpy as np
 import pytest
 
@@ -11,11 +12,12 @@ POLES = ((-10.0, -100.0), (-20.0, -200.0), (-50.0, -500.0))
 @pytest.fixture(scope='module')
 def drawn(tmp_path_factory):
     out = tmp_path_factory.mktemp('figures')
-    settings = offline_study.StudySettings(poles=POLES, mus=tuple(np.geomspace(1e-2, 1e6, 13)))
+    settings = offline_study.StudySettings(controllers=pole_specs(POLES),
+                                           mus=tuple(np.geomspace(1e-2, 1e6, 13)))
     run = offline_study.run_offline_study(settings)
     controllers = [analyse_controller(g)
-                   for g in group_by_poles([flight_metrics(r) for r in run.records])]
-    comparison = offline_study.estimator_comparison(POLES[1], settings)
+                   for g in group_by_controller([flight_metrics(r) for r in run.records])]
+    comparison = offline_study.estimator_comparison(settings.laws()[1], settings)
     records = {(r.bag, r.flight_id): r for r in run.records}
     return controllers, figures.all_figures(controllers, records, out, comparison)
 
@@ -49,13 +51,13 @@ def test_trajectories_start_at_rest_and_designs_reach_the_target(drawn):
 def test_fronts_plot_the_analysis_numbers(drawn):
     controllers, figs = drawn
     for c in controllers:
-        data = figs[f'fronts_{figures.pole_tag(c.poles)}']['data']
+        data = figs[f'fronts_{c.tag}']['data']
         assert np.array_equal(data['design'], c.design_front)
         assert np.array_equal(data['pseudo'], c.pseudo_front)
         assert len(data['mu']) == 15
         d = np.array(data['design'])
         assert d[-1, 0] > 2 * d[0, 0] and d[-1, 1] < 0.9 * d[0, 1]   # spans the trade-off
-        best = figs[f'best_{figures.pole_tag(c.poles)}']['data']
+        best = figs[f'best_{c.tag}']['data']
         assert best['best'] == [c.best.J_design, c.best.E_design]
 
 

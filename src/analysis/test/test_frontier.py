@@ -1,11 +1,12 @@
 """Per-flight and per-controller analysis on offline flights (real simulator numbers)."""
 import copy
 
+from altitude_lqr.law_registry import law_from_spec, poles_spec
 from analysis.frontier import (
     CLOSED_LOOP_OPTIMAL,
     analyse_controller,
     flight_metrics,
-    group_by_poles,
+    group_by_controller,
     knot_profile_from_samples,
 )
 import numpy as np
@@ -16,16 +17,17 @@ import pytest
 from analysis import offline_study
 
 POLES = (-20.0, -200.0)
+LAW = law_from_spec(poles_spec(*POLES))
 MUS = [0.0, 1.0, 100.0, 1000.0, 2000.0, 1e4]
 
 
 @pytest.fixture(scope='module')
 def flown():
-    settings = offline_study.StudySettings(poles=(POLES,))
-    problem = offline_study.design_problem(POLES, settings)
+    settings = offline_study.StudySettings(controllers=(LAW.spec,))
+    problem = settings.problem(LAW)
     designer = TrajectoryDesigner(problem)
-    designs = designer.sweep(MUS) + [closed_loop_optimal(problem, POLES, designer=designer)]
-    return designs, offline_study.fly_designs(designs, [POLES] * len(designs))
+    designs = designer.sweep(MUS) + [closed_loop_optimal(problem, LAW, designer=designer)]
+    return designs, offline_study.fly_designs(designs, [LAW] * len(designs))
 
 
 def test_actual_cost_and_error_match_an_independent_computation(flown):
@@ -89,16 +91,18 @@ def test_controller_analysis(flown):
     # design front: J_design rises and E_design falls with mu (Eq. 23 trade-off)
     d = c.design_front
     assert np.all(np.diff(d[:, 0]) > 0) and np.all(np.diff(d[:, 1]) < 0)
-    assert c.k1 == pytest.approx(0.54 * 20 * 200) and c.lam == -20.0
+    assert c.controller['gains']['k1'] == pytest.approx(0.54 * 20 * 200) and c.lam == -20.0
 
 
 def test_grouping_orders_by_pole_speed(flown):
     _, records = flown
     m = [flight_metrics(r) for r in records]
     fast = copy.deepcopy(m[:2])
+    faster = law_from_spec(poles_spec(-50.0, -500.0))
     for f in fast:
-        f.poles = (-50.0, -500.0)
-    groups = group_by_poles(fast + m)
+        f.controller = {**f.controller, 'controller_id': faster.controller_id,
+                        'lambda': -50.0, 'params': dict(faster.values)}
+    groups = group_by_controller(fast + m)
     assert [g[0].poles for g in groups] == [POLES, (-50.0, -500.0)]
 
 

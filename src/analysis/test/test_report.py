@@ -3,6 +3,7 @@ import csv
 import json
 
 from analysis.analyze_cli import analyse
+from analysis.study import pole_specs
 import pytest
 
 from analysis import offline_study, report
@@ -17,7 +18,8 @@ CONTROLLER_KEYS = {'poles', 'lambda', 'k1', 'k2', 'design_J0', 'design_E0', 'act
 @pytest.fixture(scope='module')
 def analysed(tmp_path_factory):
     out = tmp_path_factory.mktemp('report')
-    settings = offline_study.StudySettings(poles=POLES, mus=(1.0, 10.0, 100.0, 1e3, 1e4, 1e5))
+    settings = offline_study.StudySettings(controllers=pole_specs(POLES),
+                                           mus=(1.0, 10.0, 100.0, 1e3, 1e4, 1e5))
     run = offline_study.run_offline_study(settings)
     summary = analyse(run.records, out, {'source': 'offline'}, compare_estimators=False)
     return out, run, summary
@@ -39,7 +41,7 @@ def test_summary_keys_exactly_as_issue_4(analysed):
         assert c['flights'] == 9   # mu = 0, six sweep values, the refined best, the optimum
         assert c['spring_b'] == pytest.approx(c['actual_J0'] / 2)
         assert c['spring_a'] == pytest.approx(c['actual_J0'] - c['actual_J_best'])
-        assert c['mu_best'] == pytest.approx(run.best_mu[tuple(c['poles'])], rel=1e-12)
+        assert c['mu_best'] == pytest.approx(run.best_mu[c['controller_id']], rel=1e-12)
 
 
 def test_front_csv_per_controller(analysed):

@@ -2,8 +2,8 @@
 planner:
   ros__parameters:
     mu: 0.0
-    poles: [-20.0, -200.0]
-    lambda: 0.0            # 0.0 = the slower pole
+    controller: 'lqr_poles:p1=-20,p2=-200'   # law:name=value,... the design is for
+    lambda: 0.0            # 0.0 = the law's equivalent eigenvalue (lqr_poles: slower pole)
     estimator: eq29        # eq29 | eq30 | eq24
     knots: 60
     horizon: 1.0

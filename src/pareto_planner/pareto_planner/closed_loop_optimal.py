@@ -1,7 +1,9 @@
 """Beyond the paper: the closed loop's response to a design, and the reference that minimises it.
 
-With x = q = 0 the closed loop of Eq. (13) with 1 kHz zero-order hold is linear in the
-reference samples, which are linear in the knot variables (reference.py). Flying the zero
+With x = q = 0 the closed loop of an altitude law that is linear in the reference (Eq. 13,
+and every built-in law but a PID with anti-windup clamp) with 1 kHz zero-order hold is linear
+in the reference samples (r, v_ref, a_ref), which are linear in the knot variables
+(reference.py). Flying the zero
 reference and one basis reference per knot variable the samples depend on, through
 ``quad_sim.closed_loop.simulate``, gives exactly to round-off the accelerations and the flown
 altitude as affine functions of z (:class:`ClosedLoopResponse`). The actual cost (sum of
@@ -13,13 +15,14 @@ the same constraints as Eq. (23) for the closed-loop-optimal reference.
 import dataclasses
 from dataclasses import dataclass
 
-from altitude_lqr.control_laws import rotor_thrusts
-from altitude_lqr.gains import gains_from_poles
+from altitude_lqr.altitude_law import AltitudeLaw
+from altitude_lqr.law_batch import ControllerBatch
+from altitude_lqr.law_registry import law_from_spec, poles_spec
 import numpy as np
 from quad_sim.tracking import actual_cost, trapezoid_weights
 
 from pareto_planner.collocation import Design, DesignProblem, TrajectoryDesigner
-from pareto_planner.reference import sample_matrix
+from pareto_planner.reference import rate_matrices, sample_matrix
 from quad_sim import closed_loop, plant
 
 
@@ -29,7 +32,8 @@ class BasisReferences:
 
     sample: np.ndarray     # (K+1, n): reference samples = sample @ z
     columns: np.ndarray    # knot variables the samples depend on (non-zero columns of sample)
-    references: np.ndarray  # (1 + len(columns), K+1): zero, then sample[:, j] per column j
+    references: np.ndarray  # (1 + len(columns), K+1, 3): zero, then (r, v_ref, a_ref) of
+    #                         the unit vector of column j
 
 
 def _check_level(acc: np.ndarray, state: np.ndarray) -> None:
@@ -43,8 +47,19 @@ def _check_level(acc: np.ndarray, state: np.ndarray) -> None:
 def basis_references(problem: DesignProblem, rate_hz: float = 1000.0) -> BasisReferences:
     """The zero reference and the samples of each unit knot vector the samples depend on."""
     _, s = sample_matrix(problem, rate_hz)
-    columns = np.flatnonzero(np.any(s != 0.0, axis=0))
-    return BasisReferences(s, columns, np.vstack([np.zeros(s.shape[0]), s[:, columns].T]))
+    sv, sa = rate_matrices(problem, rate_hz)
+    columns = np.flatnonzero(np.any(s != 0.0, axis=0) | np.any(sv != 0.0, axis=0)
+                             | np.any(sa != 0.0, axis=0))
+    channels = np.stack([s[:, columns].T, sv[:, columns].T, sa[:, columns].T], axis=-1)
+    refs = np.concatenate([np.zeros((1,) + channels.shape[1:]), channels])
+    return BasisReferences(s, columns, refs)
+
+
+def as_law(controller: AltitudeLaw | tuple) -> AltitudeLaw:
+    """A law, or the paper's law of a pole pair (p1, p2)."""
+    if isinstance(controller, AltitudeLaw):
+        return controller
+    return law_from_spec(poles_spec(*controller))
 
 
 @dataclass(frozen=True)
@@ -128,25 +143,33 @@ class ClosedLoopResponse:
         return 0.5 * (h + h.T), c, float(r)
 
 
-def closed_loop_response(problem: DesignProblem, poles: tuple[float, float],
+def check_superposable(law: AltitudeLaw) -> None:
+    """Refuse a law whose closed loop is not linear in the reference (no superposition)."""
+    if not law.linear_in_reference:
+        raise ValueError(f'law {law.spec} is not linear in the reference: its closed-loop '
+                         'response is not a superposition of basis flights')
+
+
+def closed_loop_response(problem: DesignProblem, controller: AltitudeLaw | tuple,
                          rate_hz: float = 1000.0) -> ClosedLoopResponse:
-    """Fly the basis references of ``problem`` with the controller of ``poles`` (one batch)."""
-    gains = gains_from_poles(*poles)
+    """Fly the basis references of ``problem`` with the controller (one batch)."""
+    law = as_law(controller)
+    check_superposable(law)
     basis = basis_references(problem, rate_hz)
     dt = 1.0 / rate_hz
-    flown = closed_loop.simulate(basis.references,
-                                 lambda st, r: rotor_thrusts(st, r, gains), dt=dt)
+    flown = closed_loop.simulate(
+        basis.references, ControllerBatch([law] * basis.references.shape[0], dt), dt=dt)
     return ClosedLoopResponse.from_flights(basis, flown.acc, flown.state, dt)
 
 
-def closed_loop_quadratic(problem: DesignProblem, poles: tuple[float, float],
+def closed_loop_quadratic(problem: DesignProblem, controller: AltitudeLaw | tuple,
                           error_weight: float = 0.0, rate_hz: float = 1000.0
                           ) -> tuple[np.ndarray, np.ndarray, float]:
     """Return (H, c, r) with actual cost + w * actual error = 1/2 z'Hz + c'z + r."""
-    return closed_loop_response(problem, poles, rate_hz).quadratic(error_weight)
+    return closed_loop_response(problem, controller, rate_hz).quadratic(error_weight)
 
 
-def closed_loop_optimal(problem: DesignProblem, poles: tuple[float, float],
+def closed_loop_optimal(problem: DesignProblem, controller: AltitudeLaw | tuple,
                         error_weight: float = 0.0, rate_hz: float = 1000.0,
                         designer: TrajectoryDesigner | None = None,
                         response: ClosedLoopResponse | None = None) -> Design:
@@ -155,7 +178,7 @@ def closed_loop_optimal(problem: DesignProblem, poles: tuple[float, float],
     ``response`` (of this problem and controller, at ``rate_hz``) saves flying the basis.
     """
     if response is None:
-        response = closed_loop_response(problem, poles, rate_hz)
+        response = closed_loop_response(problem, controller, rate_hz)
     h, c, _ = response.quadratic(error_weight)
     designer = designer if designer is not None else TrajectoryDesigner(problem)
     z, status, path = designer.solve_quadratic(h, c)

@@ -1,21 +1,20 @@
 """CLI ``plan``: one design of Eq. (23) (or the closed-loop-optimal one) as JSON.
 
-Example: ``plan --mu 100 --poles -20 -200 --json``. Keys: mu, J, E, status, solver_path,
-t, y, v, a, e (knot values). Bad arguments exit with code 2 and a one-line reason.
+Example: ``plan --mu 100 --poles=-20,-200 --json`` or ``plan --mu 100 --controller
+pid:kp=2160,ki=500,kd=118.8``. Keys: mu, J, E, status, solver_path, t, y, v, a, e (knot
+values). Bad arguments exit with code 2 and a one-line reason.
 """
 import argparse
 import json
 import math
 import sys
 
+from altitude_lqr.law_registry import parse_pole_pairs, poles_spec
+from quad_sim.cli import OneLineParser
+
 from pareto_planner.collocation import DesignInfeasible
 from pareto_planner.estimators import ESTIMATORS
-from pareto_planner.planning import Planner, PlanSettings
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        self.exit(2, f'{self.prog}: error: {message}\n')
+from pareto_planner.planning import DEFAULT_CONTROLLER, Planner, PlanSettings
 
 
 def _real(text: str) -> float:
@@ -28,17 +27,31 @@ def _real(text: str) -> float:
     return value
 
 
+def _pair(text: str) -> tuple[float, float]:
+    try:
+        pairs = parse_pole_pairs(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    if len(pairs) != 1:
+        raise argparse.ArgumentTypeError(f'--poles takes one pair P1,P2, got {text!r}')
+    return pairs[0]
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``plan``."""
-    p = _Parser(prog='plan', description='Design the reference of Eq. (23) by trapezoidal '
+    p = OneLineParser(prog='plan', description='Design the reference of Eq. (23) by trapezoidal '
                 'collocation (Shen & Tsuchiya) and print it.')
     p.add_argument('--mu', type=_real, required=True,
                    help='weight mu >= 0 of the dynamic state error in Eq. (23)')
-    p.add_argument('--poles', type=_real, nargs=2, required=True, metavar=('P1', 'P2'),
-                   help='closed-loop eigenvalue pair of the altitude loop, both real and < 0; '
-                   'lambda defaults to the slower one')
+    who = p.add_mutually_exclusive_group()
+    who.add_argument('--controller', metavar='SPEC',
+                     help='the controller the design is for, law:name=value,... (default '
+                     f'{DEFAULT_CONTROLLER}); lambda defaults to its equivalent eigenvalue')
+    who.add_argument('--poles', type=_pair, metavar='P1,P2',
+                     help='shorthand for --controller lqr_poles:p1=P1,p2=P2, written with "=" '
+                     'as they are negative: --poles=-20,-200 (lambda = the slower one)')
     p.add_argument('--lambda', dest='lam', type=_real, default=0.0,
-                   help='equivalent first-order eigenvalue (< 0); 0 = the slower pole '
+                   help="equivalent first-order eigenvalue (< 0); 0 = the controller law's "
                    '(default)')
     p.add_argument('--estimator', default='eq29',
                    help=f'error estimator, one of {", ".join(ESTIMATORS)} (default eq29)')
@@ -63,7 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        settings = PlanSettings(mu=args.mu, poles=tuple(args.poles), lam=args.lam,
+        controller = (poles_spec(*args.poles) if args.poles
+                      else args.controller or DEFAULT_CONTROLLER)
+        settings = PlanSettings(mu=args.mu, controller=controller, lam=args.lam,
                                 estimator=args.estimator, knots=args.knots,
                                 horizon=args.horizon, target=args.target,
                                 design='closed_loop_optimal' if args.closed_loop_optimal

@@ -1,8 +1,12 @@
 """Node ``planner``: designs the reference (Eq. 23) and publishes it as a latched Path.
 
 Publishes ``interface.REFERENCE_TOPIC`` (nav_msgs/Path, pose stamps = sample times on the
-simulation clock, altitude in z) and ``interface.DESIGN_METRICS_TOPIC``
-(diagnostic_msgs/DiagnosticStatus with named values), both with ``interface.LATCHED_QOS``.
+simulation clock, altitude in z), ``interface.REFERENCE_KNOTS_TOPIC`` (the same plan's
+collocation knots y, v, a as trajectory_msgs/JointTrajectory, for laws with feed-forward; it
+goes out first and carries the Path's issue stamp) and ``interface.DESIGN_METRICS_TOPIC``
+(diagnostic_msgs/DiagnosticStatus with named values), all with ``interface.LATCHED_QOS``.
+The controller the design is for is the parameter ``controller``, a SPEC
+``law:name=value,...`` (``lqr_poles:p1=-20,p2=-200``, ``pid:kp=2160,ki=500,kd=118.8``).
 Re-plans once after every accepted parameter change; a failed solve publishes metrics with
 level ERROR and no Path.
 """
@@ -22,13 +26,14 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from trajectory_msgs.msg import JointTrajectory
 
 from pareto_planner.estimators import ESTIMATORS
 from pareto_planner.planning import DESIGN_KINDS, MAX_KNOTS, Planner, PlanSettings
 from quad_sim import interface
 
 #: parameter name -> PlanSettings field
-_FIELDS = {'mu': 'mu', 'poles': 'poles', 'lambda': 'lam', 'estimator': 'estimator',
+_FIELDS = {'mu': 'mu', 'controller': 'controller', 'lambda': 'lam', 'estimator': 'estimator',
            'knots': 'knots', 'horizon': 'horizon', 'target': 'target',
            'sample_rate': 'sample_rate', 'design': 'design', 'error_weight': 'error_weight'}
 
@@ -45,10 +50,11 @@ class PlannerNode(Node):
         d = PlanSettings()
         self._declare('mu', d.mu, 'weight mu of the dynamic state error in Eq. (23), >= 0',
                       floating_point_range=_float_range(0.0, 1e12))
-        self._declare('poles', [float(p) for p in d.poles],
-                      'closed-loop eigenvalue pair [p1, p2] of the altitude loop, real, < 0')
+        self._declare('controller', d.controller,
+                      'controller the design is for, law:name=value,... (e.g. '
+                      'lqr_poles:p1=-20,p2=-200); its lambda and closed loop are used')
         self._declare('lambda', d.lam, 'equivalent first-order eigenvalue of Eq. (28); '
-                      '0.0 = the slower pole, else negative',
+                      "0.0 = the controller law's (lqr_poles: the slower pole), else negative",
                       floating_point_range=_float_range(-1e6, 0.0))
         self._declare('estimator', d.estimator,
                       f'dynamic state error estimator: {" | ".join(ESTIMATORS)}')
@@ -71,6 +77,8 @@ class PlannerNode(Node):
         self._planner = Planner()
         self._plan_id = 0
         self._dirty = True
+        self._knots_pub = self.create_publisher(JointTrajectory, interface.REFERENCE_KNOTS_TOPIC,
+                                                interface.LATCHED_QOS)
         self._path_pub = self.create_publisher(Path, interface.REFERENCE_TOPIC,
                                                interface.LATCHED_QOS)
         self._metrics_pub = self.create_publisher(DiagnosticStatus,
@@ -87,7 +95,6 @@ class PlannerNode(Node):
     def _settings_with(self, changes: dict) -> PlanSettings:
         values = {f: self.get_parameter(p).value for p, f in _FIELDS.items()}
         values.update(changes)
-        values['poles'] = tuple(values['poles'])
         return PlanSettings(**values)
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
@@ -117,8 +124,9 @@ class PlannerNode(Node):
         s = self._settings
         self._plan_id += 1
         values = {'plan_id': self._plan_id, 'design': s.design, 'estimator': s.estimator,
-                  'lambda': s.problem.lam, 'p1': s.poles[0], 'p2': s.poles[1],
-                  'knots': s.knots, 'horizon': s.problem.horizon, 'target': s.problem.target,
+                  'lambda': s.problem.lam, 'law': s.law.name, 'controller': s.law.spec,
+                  'controller_id': s.law.controller_id, 'knots': s.knots,
+                  'horizon': s.problem.horizon, 'target': s.problem.target,
                   'sample_rate': s.sample_rate}
         try:
             plan = self._planner.plan(s)
@@ -131,15 +139,18 @@ class PlannerNode(Node):
             self.get_logger().error(f'plan {self._plan_id} failed: {exc}')
             return
         path = interface.reference_to_path(plan.t, plan.z)
-        path.header.frame_id = self._frame_id
+        design = plan.design
+        knots = interface.knots_to_trajectory(design.t, design.y, design.v, design.a,
+                                              interface.path_issued_ns(path))
+        path.header.frame_id = knots.header.frame_id = self._frame_id
         for pose in path.poses:
             pose.header.frame_id = self._frame_id
-        design = plan.design
         values.update(mu=design.mu, J_design=design.J, E_design=design.E,
                       status=design.status, solver_path=design.solver_path,
                       reference_digest=interface.path_digest(path))
         self._metrics_pub.publish(interface.status_message('design_metrics', values,
                                                            message='design ok'))
+        self._knots_pub.publish(knots)
         self._path_pub.publish(path)
         self.get_logger().info(
             f'plan {self._plan_id}: {s.design} mu={design.mu} J={design.J:.6g} '

@@ -6,7 +6,8 @@ same reasons. Pure: no rclpy.
 from dataclasses import dataclass, field
 import math
 
-from altitude_lqr.gains import validate_poles
+from altitude_lqr.altitude_law import AltitudeLaw
+from altitude_lqr.law_registry import law_from_spec, poles_spec
 import numpy as np
 
 from pareto_planner.closed_loop_optimal import closed_loop_optimal
@@ -17,6 +18,25 @@ from pareto_planner.reference import reference_samples, sample_times
 DESIGN_KINDS = ('weighted_sum', 'closed_loop_optimal')
 #: Largest N accepted from users: the dense QP data grow as N^2 (N = 960 builds in ~20 s).
 MAX_KNOTS = 1000
+#: Largest reference a plan samples (horizon x sample rate): 10^6 samples, a 24 MB Path.
+MAX_SAMPLES = 1_000_000
+#: Altitude bounds of every knot, 0 <= y <= 5 m (experiment spec).
+ALTITUDE_BOUNDS = (0.0, 5.0)
+DEFAULT_CONTROLLER = poles_spec(-20.0, -200.0)
+
+
+def design_problem(law: AltitudeLaw, knots: int = 60, horizon: float = 1.0,
+                   target: float = 5.0, estimator: str = 'eq29',
+                   lam: float = 0.0) -> DesignProblem:
+    """The trajectory-design problem of Eq. (23) for a controller: the one factory.
+
+    lambda is the law's equivalent eigenvalue (Eq. 28) unless ``lam`` (< 0) is given; the
+    altitude bounds are the spec's [0, 5] m whatever the target.
+    """
+    return DesignProblem(knots=knots, horizon=horizon, target=target,
+                         lam=lam if lam != 0.0 else law.equivalent_eigenvalue,
+                         estimator=estimator, lower=ALTITUDE_BOUNDS[0],
+                         upper=ALTITUDE_BOUNDS[1])
 
 
 def _real(name: str, value) -> float:
@@ -32,8 +52,8 @@ class PlanSettings:
     """Everything a plan depends on (the planner node's parameters)."""
 
     mu: float = 0.0
-    poles: tuple = (-20.0, -200.0)
-    lam: float = 0.0                # 0.0: the slower pole (experiment spec)
+    controller: str = DEFAULT_CONTROLLER   # SPEC law:name=value,... (altitude_lqr)
+    lam: float = 0.0                # 0.0: the law's equivalent eigenvalue (experiment spec)
     estimator: str = 'eq29'
     knots: int = 60
     horizon: float = 1.0
@@ -42,15 +62,13 @@ class PlanSettings:
     design: str = 'weighted_sum'
     error_weight: float = 0.0
     problem: DesignProblem = field(init=False, repr=False, default=None)
+    law: AltitudeLaw = field(init=False, repr=False, default=None)
 
     def __post_init__(self) -> None:
         mu = _real('mu', self.mu)
         if mu < 0.0:
             raise ValueError(f'mu must be >= 0, got {mu!r}')
-        poles = tuple(self.poles)
-        if len(poles) != 2:
-            raise ValueError(f'poles must be a pair [p1, p2], got {len(poles)} values')
-        poles = validate_poles(*poles)
+        law = law_from_spec(self.controller)
         lam = _real('lambda', self.lam)
         if lam > 0.0:
             raise ValueError(f'lambda must be negative (or 0.0 for the slower pole), got {lam!r}')
@@ -66,11 +84,16 @@ class PlanSettings:
         rate = _real('sample_rate', self.sample_rate)
         if isinstance(self.knots, (int, np.integer)) and self.knots > MAX_KNOTS:
             raise ValueError(f'knots must be <= {MAX_KNOTS}, got {self.knots!r}')
-        problem = DesignProblem(knots=self.knots, horizon=self.horizon, target=self.target,
-                                lam=lam if lam != 0.0 else max(poles),
-                                estimator=self.estimator)
+        horizon = _real('horizon', self.horizon)
+        if horizon > 0.0 and rate > 0.0 and horizon * rate > MAX_SAMPLES:
+            raise ValueError(f'horizon {horizon:g} s x sample_rate {rate:g} Hz = '
+                             f'{horizon * rate:.4g} samples exceeds {MAX_SAMPLES}')
+        if self.design == 'closed_loop_optimal' and not law.linear_in_reference:
+            raise ValueError(f'closed_loop_optimal needs a law linear in the reference; '
+                             f'{law.spec} is not')
+        problem = design_problem(law, self.knots, horizon, self.target, self.estimator, lam)
         sample_times(problem.horizon, rate)
-        for name, value in (('mu', mu), ('poles', poles), ('lam', lam),
+        for name, value in (('mu', mu), ('law', law), ('lam', lam),
                             ('error_weight', weight), ('sample_rate', rate),
                             ('problem', problem)):
             object.__setattr__(self, name, value)
@@ -105,7 +128,7 @@ class Planner:
         """Design for ``settings``; raises DesignInfeasible (or ValueError) on failure."""
         designer = self.designer(settings.problem)
         if settings.design == 'closed_loop_optimal':
-            design = closed_loop_optimal(settings.problem, settings.poles,
+            design = closed_loop_optimal(settings.problem, settings.law,
                                          settings.error_weight, settings.sample_rate, designer)
         else:
             design = designer.solve(settings.mu)

@@ -7,6 +7,7 @@ The samples are linear in the knot variables z = [y; v; a]: ``samples = S @ z``.
 """
 import math
 
+from altitude_lqr.reference import rate_interpolation
 import numpy as np
 
 from pareto_planner.collocation import Design, DesignProblem
@@ -53,3 +54,30 @@ def reference_samples(design: Design, rate_hz: float = 1000.0) -> tuple[np.ndarr
     """The design's altitude at t = 0, 1/rate, ..., T (1001 samples at 1 kHz for T = 1 s)."""
     t, s = sample_matrix(design.problem, rate_hz)
     return t, s @ design.z
+
+
+def rate_matrices(problem: DesignProblem, rate_hz: float = 1000.0
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Matrices (Sv, Sa) with v_ref(t) = Sv @ z and a_ref(t) = Sa @ z at the sample times.
+
+    The derivatives of the piecewise-quadratic reference (velocity linear, acceleration
+    constant between knots), as the controller node computes them from the published knots
+    (:func:`altitude_lqr.reference.rate_interpolation`).
+    """
+    t = sample_times(problem.horizon, rate_hz)
+    n1 = problem.knots + 1
+    wv, wa = rate_interpolation(t, problem.knots, problem.step)
+    sv = np.zeros((t.size, 3 * n1))
+    sa = np.zeros((t.size, 3 * n1))
+    sv[:, n1:2 * n1] = wv
+    sa[:, n1:2 * n1] = wa
+    return sv, sa
+
+
+def channel_samples(problem: DesignProblem, z: np.ndarray, rate_hz: float = 1000.0
+                    ) -> np.ndarray:
+    """Samples (r, v_ref, a_ref) of the designs of knots z (B, n) of one problem: (B, K+1, 3)."""
+    _, s = sample_matrix(problem, rate_hz)
+    sv, sa = rate_matrices(problem, rate_hz)
+    z = np.atleast_2d(np.asarray(z, dtype=float))
+    return np.stack([z @ s.T, z @ sv.T, z @ sa.T], axis=-1)

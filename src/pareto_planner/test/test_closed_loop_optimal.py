@@ -1,6 +1,7 @@
 """Closed-loop-optimal reference: it beats every weighted-sum design on the flown cost."""
 from altitude_lqr.control_laws import rotor_thrusts
 from altitude_lqr.gains import gains_from_poles
+from altitude_lqr.law_registry import law_from_spec
 import numpy as np
 from pareto_planner.closed_loop_optimal import (
     ClosedLoopResponse,
@@ -66,8 +67,14 @@ def test_bad_error_weight_is_refused(weight):
 
 
 def test_bad_poles_are_refused():
-    with pytest.raises(ValueError, match='not negative'):
+    with pytest.raises(ValueError, match='p2=3 is out of range'):
         closed_loop_optimal(DesignProblem(), (-20.0, 3.0))
+
+
+def test_a_law_not_linear_in_the_reference_is_refused():
+    law = law_from_spec('pid:kp=2160,ki=500,kd=118.8,i_limit=0.01')
+    with pytest.raises(ValueError, match='not linear in the reference'):
+        closed_loop_optimal(DesignProblem(), law)
 
 
 @pytest.mark.parametrize('poles', [(-10.0, -100.0), (-50.0, -500.0)])
@@ -99,7 +106,7 @@ def test_response_refuses_flights_that_leave_level_flight():
     gains = gains_from_poles(-20.0, -200.0)
     x0 = np.zeros(6)
     x0[2] = 0.01     # tilted start: the closed loop is no longer linear in the reference
-    flown = closed_loop.simulate(basis.references, lambda s, r: rotor_thrusts(s, r, gains),
-                                 x0=x0)
+    flown = closed_loop.simulate(basis.references[..., 0],
+                                 lambda s, r: rotor_thrusts(s, r, gains), x0=x0)
     with pytest.raises(ValueError, match='not linear in the reference'):
         ClosedLoopResponse.from_flights(basis, flown.acc, flown.state, flown.dt)

@@ -14,7 +14,7 @@ def _plan(*args):
 
 
 def test_json_equals_the_core_design():
-    out = _plan('--mu', '100', '--poles', '-30', '-300', '--estimator', 'eq30', '--knots', '40',
+    out = _plan('--mu', '100', '--poles=-30,-300', '--estimator', 'eq30', '--knots', '40',
                 '--json')
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
@@ -28,7 +28,7 @@ def test_json_equals_the_core_design():
 
 
 def test_closed_loop_optimal_flag():
-    out = _plan('--mu', '0', '--poles', '-20', '-200', '--closed-loop-optimal', '--json')
+    out = _plan('--mu', '0', '--poles=-20,-200', '--closed-loop-optimal', '--json')
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
     assert data['kind'] == 'closed_loop_optimal' and len(data['y']) == 61
@@ -43,15 +43,18 @@ def test_help_explains_every_option():
 
 
 @pytest.mark.parametrize('args, word', [
-    (['--mu', '-1', '--poles', '-20', '-200'], 'mu'),
-    (['--mu', 'nan', '--poles', '-20', '-200'], 'mu'),
-    (['--mu', '1', '--poles', '-20', '5'], 'p2'),
-    (['--mu', '1', '--poles', '-20'], 'poles'),
-    (['--mu', '1', '--poles', '-20', '-200', '--knots', '1'], 'knots'),
-    (['--mu', '1', '--poles', '-20', '-200', '--horizon', '0'], 'horizon'),
-    (['--mu', '1', '--poles', '-20', '-200', '--target', '9'], 'target'),
-    (['--mu', '1', '--poles', '-20', '-200', '--estimator', 'eq99'], 'estimator'),
-    (['--poles', '-20', '-200'], '--mu')])
+    (['--mu', '-1', '--poles=-20,-200'], 'mu'),
+    (['--mu', 'nan', '--poles=-20,-200'], 'mu'),
+    (['--mu', '1', '--poles=-20,5'], 'negative'),
+    (['--mu', '1', '--controller', 'pid:kp=2160'], "missing parameter 'ki'"),
+    (['--mu', '1', '--controller', 'nolaw:x=1'], 'unknown law'),
+    (['--mu', '1', '--horizon', '2000'], 'exceeds'),
+    (['--mu', '1', '--poles=-20'], 'even number'),
+    (['--mu', '1', '--poles=-20,-200', '--knots', '1'], 'knots'),
+    (['--mu', '1', '--poles=-20,-200', '--horizon', '0'], 'horizon'),
+    (['--mu', '1', '--poles=-20,-200', '--target', '9'], 'target'),
+    (['--mu', '1', '--poles=-20,-200', '--estimator', 'eq99'], 'estimator'),
+    (['--poles=-20,-200'], '--mu')])
 def test_bad_arguments_exit_non_zero_with_one_line(args, word):
     out = _plan(*args, '--json')
     assert out.returncode != 0

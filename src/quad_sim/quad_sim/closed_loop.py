@@ -2,8 +2,8 @@
 
 Each step is one numpy operation over the whole batch, using the same plant step
 (:func:`quad_sim.plant.step`) as the simulator node and whatever control law the caller
-passes (the study passes :func:`altitude_lqr.control_laws.rotor_thrusts`, as the controller
-node does), so the offline and the graph's numbers agree to round-off.
+passes (the study passes an :class:`altitude_lqr.law_batch.ControllerBatch` of the same laws
+the controller node runs), so the offline and the graph's numbers agree to round-off.
 """
 from dataclasses import dataclass
 from typing import Callable
@@ -12,8 +12,8 @@ import numpy as np
 
 from quad_sim import plant, tracking
 
-#: ``control(state[B, 6], reference_sample[B]) -> (u1[B], u2[B])``; for a batch of one flight
-#: it is called with ``state[6]`` and a float sample (as the controller node calls it).
+#: ``control(state[B, 6], reference_sample[B] or [B, C]) -> (u1[B], u2[B])``; for a batch of
+#: one flight it is called with ``state[6]`` and float sample(s) (as the controller node is).
 ControlLaw = Callable[[np.ndarray, np.ndarray], tuple]
 
 
@@ -44,13 +44,20 @@ def simulate(reference: np.ndarray, control: ControlLaw, dt: float = plant.DT,
              x0: np.ndarray | None = None) -> ClosedLoopResult:
     """Fly every row of ``reference`` (samples at t_k = k*dt, k = 0..K) for K steps.
 
-    The command of step k is computed from the state and the reference sample at t_k and held
-    over [t_k, t_k+1) (zero-order hold), exactly as the simulator node applies it.
+    ``reference`` is (B, K+1) altitude samples, or (B, K+1, C) samples of the altitude and
+    C - 1 more channels (the reference's velocity and acceleration) that the control law
+    receives as a (B, C) array per step. The command of step k is computed from the state and
+    the reference sample at t_k and held over [t_k, t_k+1) (zero-order hold), exactly as the
+    simulator node applies it.
     """
-    ref = np.atleast_2d(np.asarray(reference, dtype=float))
+    ref = np.asarray(reference, dtype=float)
+    if ref.ndim == 1:
+        ref = ref[None, :]
+    if ref.ndim not in (2, 3):
+        raise ValueError(f'reference must be (B, K+1) or (B, K+1, C), got shape {ref.shape}')
     if not np.all(np.isfinite(ref)):
         raise ValueError('reference contains NaN or infinite samples')
-    batch, samples = ref.shape
+    batch, samples = ref.shape[:2]
     steps = samples - 1
     if steps < 1:
         raise ValueError('reference needs at least two samples')
@@ -59,8 +66,8 @@ def simulate(reference: np.ndarray, control: ControlLaw, dt: float = plant.DT,
     thrust = np.empty((steps, batch, 2))
     acc = np.empty((steps, batch, 3))
     state[0] = plant.initial_state((batch,)) if x0 is None else x0
-    ref_by_step = np.ascontiguousarray(ref.T)
-    # one flight: the single-state path (state (6,), float reference sample), as the nodes
+    ref_by_step = np.ascontiguousarray(np.swapaxes(ref, 0, 1))
+    # one flight: the single-state path (state (6,), float reference samples), as the nodes
     # call the same functions; several times faster than 1-row arrays
     rows, ref_k = ((state[:, 0], ref_by_step[:, 0].tolist()) if batch == 1
                    else (state, ref_by_step))
@@ -69,5 +76,6 @@ def simulate(reference: np.ndarray, control: ControlLaw, dt: float = plant.DT,
         rows[k + 1], acc[k] = plant.step(rows[k], u1, u2, dt, params)
         thrust[k, :, 0] = u1
         thrust[k, :, 1] = u2
-    return ClosedLoopResult(np.arange(samples) * dt, ref, state.transpose(1, 0, 2),
+    altitude_ref = ref if ref.ndim == 2 else ref[..., 0]
+    return ClosedLoopResult(np.arange(samples) * dt, altitude_ref, state.transpose(1, 0, 2),
                             thrust.transpose(1, 0, 2), acc.transpose(1, 0, 2), dt)

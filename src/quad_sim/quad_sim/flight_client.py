@@ -15,6 +15,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
 
 from quad_sim import interface
 
@@ -42,6 +43,9 @@ class FlightClient(Node):
         self.executor_.add_node(self)
         self._ref_pub = self.create_publisher(Path, interface.REFERENCE_TOPIC,
                                               interface.LATCHED_QOS)
+        self._knots_pub = self.create_publisher(JointTrajectory,
+                                                interface.REFERENCE_KNOTS_TOPIC,
+                                                interface.LATCHED_QOS)
         self._states: list[Odometry] = []
         self._thrusts: list[JointState] = []
         self._thrust_stamps: set[int] = set()
@@ -74,10 +78,17 @@ class FlightClient(Node):
                 raise TimeoutError(f'timed out after {timeout:g} s waiting for {what}')
             self.executor_.spin_once(timeout_sec=0.05)
 
-    def publish_reference(self, t: np.ndarray, z: np.ndarray,
-                          issued_ns: int | None = None) -> str:
-        """Publish the reference (latched; issued now by default) and return its digest."""
+    def publish_reference(self, t: np.ndarray, z: np.ndarray, issued_ns: int | None = None,
+                          knots: tuple | None = None) -> str:
+        """Publish the reference (latched; issued now by default) and return its digest.
+
+        ``knots`` (t, y, v, a) of the plan go out first on the knots topic, with the Path's
+        issue stamp, as the planner publishes them.
+        """
         msg = interface.reference_to_path(t, z, issued_ns)
+        if knots is not None:
+            self._knots_pub.publish(interface.knots_to_trajectory(
+                *knots, interface.path_issued_ns(msg)))
         self._ref_pub.publish(msg)
         return interface.path_digest(msg)
 
@@ -95,12 +106,22 @@ class FlightClient(Node):
                          and self.count_subscribers(interface.THRUST_TOPIC) >= readers),
                             timeout, 'the controller to join the state and thrust topics')
 
-    def wait_controller(self, digest: str, timeout: float = 20.0, **values: float) -> dict:
-        """Wait until controller_status names ``digest`` (and the given float values)."""
+    def wait_controller(self, digest: str, timeout: float = 20.0,
+                        values: dict | None = None, **params: float) -> dict:
+        """Wait until controller_status names ``digest`` and has the given values.
+
+        ``values`` are status keys (``'param.p1'``, ``'gain.k1'``, ``'law'``); keyword
+        arguments name law parameters (``p1=-20.0`` is ``'param.p1'``).
+        """
+        wanted = dict(values or {})
+        wanted.update({f'param.{k}': float(v) for k, v in params.items()})
+
         def ok():
             st = self.controller_status
-            return (st is not None and st.get('reference_digest') == digest
-                    and all(float(st.get(k, 'nan')) == v for k, v in values.items()))
+            if st is None or st.get('reference_digest') != digest:
+                return False
+            parsed = interface.parse_status(st)
+            return all(parsed.get(k) == v for k, v in wanted.items())
         self.spin_until(ok, timeout, f'controller_status with reference {digest} {values}')
         return dict(self.controller_status)
 

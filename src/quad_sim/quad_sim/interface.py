@@ -14,6 +14,8 @@ qdot               Odometry twist.angular.y = -qdot
 u1, u2             JointState effort [N] of joints ``rotor_left``, ``rotor_right``
 reference(t)       Path poses: pose.position.z at header.stamp = sample time
 plan issue time    Path header.stamp (wall clock): orders plans
+knots y, v, a      JointTrajectory (joint ``altitude``) points at time_from_start
+                   t_k; header.stamp = the Path's issue time (the same plan)
 =================  ==========================================================
 
 Times in messages are simulation time (the simulator's /clock), starting at 0 each flight.
@@ -30,17 +32,20 @@ from nav_msgs.msg import Odometry, Path
 import numpy as np
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from quad_sim.flight import step_ns  # noqa: F401  (re-exported: the one rule for stamps)
 
 WORLD_FRAME = 'map'
 BODY_FRAME = 'base_link'
 ROTOR_JOINTS = ('rotor_left', 'rotor_right')
+ALTITUDE_JOINT = 'altitude'
 
 STATE_TOPIC = '/quad/state'
 THRUST_TOPIC = '/quad/thrust'
 CLOCK_TOPIC = '/clock'
 REFERENCE_TOPIC = '/planner/reference'
+REFERENCE_KNOTS_TOPIC = '/planner/reference_knots'
 DESIGN_METRICS_TOPIC = '/planner/design_metrics'
 FLIGHT_EVENTS_TOPIC = '/sim/flight_events'
 CONTROLLER_STATUS_TOPIC = '/controller/status'
@@ -191,6 +196,79 @@ def path_digest(msg: Path) -> str:
     """Short digest of a reference Path (stamps and altitudes), to confirm who tracks what."""
     t_ns, z = path_to_reference(msg)
     return hashlib.sha1(t_ns.tobytes() + z.tobytes()).hexdigest()[:16]
+
+
+def knots_to_trajectory(t: np.ndarray, y: np.ndarray, v: np.ndarray, a: np.ndarray,
+                        issued_ns: int) -> JointTrajectory:
+    """The collocation knots (Eq. 27) as trajectory_msgs/JointTrajectory of joint ``altitude``.
+
+    ``issued_ns`` is the issue stamp of the Path of the same plan (its header stamp).
+    """
+    msg = JointTrajectory()
+    msg.header.frame_id = WORLD_FRAME
+    msg.header.stamp = time_from_ns(issued_ns)
+    msg.joint_names = [ALTITUDE_JOINT]
+    points = []
+    for tk, yk, vk, ak in zip(*(np.asarray(c, dtype=float).tolist() for c in (t, y, v, a)),
+                              strict=True):
+        point = JointTrajectoryPoint(positions=[yk], velocities=[vk], accelerations=[ak])
+        ns = int(round(tk * 1e9))
+        point.time_from_start.sec, point.time_from_start.nanosec = divmod(ns, 1_000_000_000)
+        points.append(point)
+    msg.points = points
+    return msg
+
+
+def trajectory_to_knots(msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                        np.ndarray]:
+    """Return (knot times [s], y, v, a) of a knot trajectory; ValueError if unusable."""
+    if list(msg.joint_names) != [ALTITUDE_JOINT]:
+        raise ValueError(f'knot trajectory must name the joint {ALTITUDE_JOINT!r}, got '
+                         f'{list(msg.joint_names)}')
+    if len(msg.points) < 3:
+        raise ValueError(f'knot trajectory needs at least 3 knots, got {len(msg.points)}')
+    rows = []
+    for p in msg.points:
+        if len(p.positions) != 1 or len(p.velocities) != 1 or len(p.accelerations) != 1:
+            raise ValueError('every knot needs one position, velocity and acceleration')
+        rows.append((ns_from_time(p.time_from_start) * 1e-9, p.positions[0], p.velocities[0],
+                     p.accelerations[0]))
+    t, y, v, a = (np.array(c, dtype=float) for c in zip(*rows, strict=True))
+    if not np.all(np.isfinite(np.stack([y, v, a]))):
+        raise ValueError('knot trajectory contains NaN or infinite values')
+    step = np.diff(t)
+    if t[0] != 0.0 or np.any(step <= 0.0) or np.ptp(step) > 2.5e-9:  # stamps rounded to ns
+        raise ValueError('knot times must start at 0 and be equally spaced')
+    return t, y, v, a
+
+
+#: Status values that are text whatever they look like (digests, ids, names, outcomes).
+TEXT_KEYS = frozenset({'reference_digest', 'status', 'design', 'estimator', 'solver_path',
+                       'law', 'controller_id', 'controller', 'mode', 'reference_rates'})
+
+
+def parse_status(values: dict[str, str] | DiagnosticStatus) -> dict:
+    """The one parser of the graph's status values: numbers parsed, text keys kept as text.
+
+    Values are written by :func:`status_message` (floats with repr: lossless). Integers come
+    back as int, other numbers as float; keys in :data:`TEXT_KEYS` stay text, so a digest or
+    id that happens to look like a number is never converted.
+    """
+    if isinstance(values, DiagnosticStatus):
+        values = key_values(values)
+    out: dict = {}
+    for key, text in values.items():
+        out[key] = text if key in TEXT_KEYS else _number(text)
+    return out
+
+
+def _number(text: str):
+    for convert in (int, float):
+        try:
+            return convert(text)
+        except ValueError:
+            pass
+    return text
 
 
 def key_values(msg: DiagnosticStatus) -> dict[str, str]:
