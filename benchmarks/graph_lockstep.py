@@ -127,9 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.offline_only:
         return 0
 
+    from analysis.flight_client import FlightClient
+    from analysis.graph_launch import GraphProcesses, reserve_domain
     import numpy as np
-    from quad_sim.flight_client import FlightClient
-    from quad_sim.graph_launch import GraphProcesses, reserve_domain
     import rclpy
 
     t = np.arange(1001) * 1e-3

@@ -92,7 +92,7 @@ def baseline_fly(y: np.ndarray, v: np.ndarray, poles: tuple) -> tuple[float, flo
 
 
 def run_graph(out: pathlib.Path) -> dict:
-    from quad_sim.graph_launch import executable
+    from analysis.graph_launch import executable
     start = time.perf_counter()
     proc = subprocess.run([executable('analysis', 'experiment'), '--out', str(out)],
                           capture_output=True, text=True)
@@ -115,17 +115,17 @@ def main() -> int:
     args = parser.parse_args()
     from analysis.frontier import flight_metrics
 
-    from analysis import offline_study
+    from analysis import offline_flights, offline_study
 
     start = time.perf_counter()
     run = offline_study.run_offline_study()
     engine_s = time.perf_counter() - start          # cold: first run in this process
     # the planner core's set-up of the four designers (CasADi formulation, null space, pencil)
-    offline_study._designer.cache_clear()
+    offline_flights._designer.cache_clear()
     start = time.perf_counter()
     with offline_study.single_thread_blas():      # as inside run_offline_study
         for law in offline_study.StudySettings().laws():
-            offline_study.designer_for(law, offline_study.StudySettings())
+            offline_study.designer_for(offline_study.StudySettings().problem(law))
     setup_s = time.perf_counter() - start
     settings = offline_study.StudySettings()
     sweep = settings.sweep_mus()

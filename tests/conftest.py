@@ -1,9 +1,9 @@
 """Fixtures of the system tests: a private ROS domain and the graph's processes."""
 import os
 
+from analysis.flight_client import FlightClient
+from analysis.graph_launch import GraphProcesses, reserve_domain
 import pytest
-from quad_sim.flight_client import FlightClient
-from quad_sim.graph_launch import GraphProcesses, reserve_domain
 import rclpy
 
 

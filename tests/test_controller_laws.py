@@ -9,10 +9,10 @@ import subprocess
 
 from altitude_lqr.law_batch import ControllerBatch
 from altitude_lqr.law_registry import law_from_spec
+from analysis.graph_launch import executable
 import numpy as np
 from pareto_planner.collocation import DesignProblem, TrajectoryDesigner
 from pareto_planner.reference import channel_samples
-from quad_sim.graph_launch import executable
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
 

@@ -1,7 +1,7 @@
 """System test: record two live flights to MCAP, read them back, replay into a second recorder.
 
 The installed `sim`, `controller` and `recorder` run in separate processes on a reserved
-domain; this test process runs a real rclpy node (quad_sim.flight_client.FlightClient) that
+domain; this test process runs a real rclpy node (analysis.flight_client.FlightClient) that
 publishes the reference Path and a design-metrics DiagnosticStatus (both latched) and flies two
 1 s lockstep flights. The bag must open with the independent reader `rosbags`, read_bag must
 return both flights equal to the offline closed loop to 1e-9, and `replay --max-speed` into a
@@ -12,11 +12,11 @@ import signal
 import subprocess
 import time
 
+from analysis.flight_client import FlightClient
 from analysis.recorder_node import STATUS_NAME, STATUS_TOPIC
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
-from quad_sim.flight_client import FlightClient
 import rclpy
 from rclpy.qos import QoSProfile
 from rosbags.highlevel import AnyReader

@@ -16,11 +16,11 @@ from analysis.frontier import (
     flight_metrics,
     group_by_controller,
 )
+from analysis.graph_launch import executable
 from analysis.study import StudySettings
 from pareto_planner.closed_loop_optimal import closed_loop_optimal
 from pareto_planner.collocation import TrajectoryDesigner
 import pytest
-from quad_sim.graph_launch import executable
 from rosbags.highlevel import AnyReader
 
 from analysis import offline_study

@@ -13,8 +13,9 @@ import pathlib
 import sys
 
 import numpy as np
+from pareto_planner.planning import design_problem
 
-from analysis import figures, offline_study, report
+from analysis import figures, offline_flights, report
 from analysis.flight_record import FlightRecord
 from analysis.frontier import (
     FlightMetrics,
@@ -23,7 +24,6 @@ from analysis.frontier import (
     group_by_controller,
 )
 from analysis.paper_results import evaluate_by_law
-from analysis.study import StudySettings
 from quad_sim import plant, tracking
 
 
@@ -57,7 +57,7 @@ def graph_vs_offline(records: list[FlightRecord], metrics: list[FlightMetrics]) 
 def _refly(records, metrics, refs, laws, rows, out) -> None:
     """Re-fly ``rows`` in one batch and fold their differences into ``out``."""
     if rows:
-        flown = offline_study.fly_references(np.stack([refs[i] for i in rows]),
+        flown = offline_flights.fly_references(np.stack([refs[i] for i in rows]),
                                              [laws[i] for i in rows])
         for j, i in enumerate(rows):
             dt = (records[i].t_ns[1] - records[i].t_ns[0]) * 1e-9
@@ -111,9 +111,9 @@ def analyse(records: list[FlightRecord], out_dir: str | pathlib.Path, meta: dict
     if compare_estimators:
         demo = figures.demo_controller(controllers)
         demo_record = next(r for r in used if r.controller_id == demo.controller_id)
-        settings = StudySettings(mus=tuple(float(m) for m in demo.mus),
-                                 knots=meta['knots'] or 60)
-        comparison = offline_study.estimator_comparison(demo_record.law(), settings)
+        law = demo_record.law()
+        problem = design_problem(law, knots=meta['knots'] or 60)
+        comparison = offline_flights.estimator_comparison(law, problem, demo.mus)
     figs = figures.all_figures(controllers, {(r.bag, r.flight_id): r for r in used}, out,
                                comparison) if draw else {}
     summary = report.build_summary(controllers, results, meta, problems, skipped)

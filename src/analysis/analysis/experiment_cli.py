@@ -171,8 +171,7 @@ def start_recorder(graph, driver, params: list[str], bag: pathlib.Path,
             return st is not None and all(
                 int(st.get(f'publishers {topic}', 0)) >= 1 for topic in streams)
         try:
-            driver.spin_until(matched, 'the recorder to match the study streams',
-                              timeout=match_timeout)
+            driver.spin_until(matched, match_timeout, 'the recorder to match the study streams')
             return
         except TimeoutError:
             graph.check_alive()
@@ -188,12 +187,12 @@ def start_recorder(graph, driver, params: list[str], bag: pathlib.Path,
 
 def run_graph(args, out: pathlib.Path) -> dict:
     """Start the graph, fly the study, stop the graph, analyse the bag."""
-    from quad_sim.graph_launch import GraphProcesses, reserve_domain
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
     from analysis.bag_reader import read_bag
     from analysis.graph_backend import GraphBackend, Progress
+    from analysis.graph_launch import GraphProcesses, reserve_domain
     from analysis.study_driver import StudyDriver
     config = _config_path()
     params = ['--params-file', str(config)] if config else []

@@ -10,100 +10,41 @@ costed by superposition of simulator flights around the sweep's best flight
 round-off); any other law's candidates are flown directly. Every flight is handed back as a
 :class:`~analysis.flight_record.FlightRecord`, the same record the bag reader produces.
 """
-import dataclasses
-import functools
-from typing import Callable, Sequence
+from typing import Callable
 
-from altitude_lqr.altitude_law import AltitudeLaw, describe_law
-from altitude_lqr.law_batch import ControllerBatch
+from altitude_lqr.altitude_law import AltitudeLaw
 import numpy as np
 from pareto_planner.closed_loop_optimal import (
     ClosedLoopResponse,
     basis_references,
     closed_loop_optimal,
 )
-from pareto_planner.collocation import Design, DesignProblem, TrajectoryDesigner
-from pareto_planner.reference import channel_samples
+from pareto_planner.collocation import Design, TrajectoryDesigner
 from threadpoolctl import threadpool_limits
 
-from analysis.flight_record import FlightRecord
+from analysis.offline_flights import (
+    channels_of,
+    designer_for,
+    fly_designs,
+    fly_references,
+    record_of,
+)
 from analysis.study import (
     CLOSED_LOOP_OPTIMAL,
     PAPER_CONTROLLERS,
-    RATE_HZ,
     STUDY_POLES,
     WEIGHTED_SUM,
     FlightRequest,
     Flown,
     StudyRun,
     StudySettings,
-    design_values,
     run_study,
 )
-from quad_sim import closed_loop, flight, tracking
+from quad_sim import tracking
 
 __all__ = ['CLOSED_LOOP_OPTIMAL', 'PAPER_CONTROLLERS', 'STUDY_POLES', 'WEIGHTED_SUM',
-           'OfflineBackend', 'StudyRun', 'StudySettings', 'designer_for', 'estimator_comparison',
-           'fly_designs', 'fly_references', 'run_offline_study', 'single_thread_blas']
-
-
-@functools.lru_cache(maxsize=64)
-def _designer(knots: int, horizon: float, target: float, lam: float, estimator: str,
-              lower: float, upper: float) -> TrajectoryDesigner:
-    return TrajectoryDesigner(DesignProblem(knots=knots, horizon=horizon, target=target,
-                                            lam=lam, estimator=estimator, lower=lower,
-                                            upper=upper))
-
-
-def designer_for(law: AltitudeLaw, settings: StudySettings) -> TrajectoryDesigner:
-    """The planner core's designer for a controller (built once per process and problem)."""
-    p = settings.problem(law)
-    return _designer(p.knots, p.horizon, p.target, p.lam, p.estimator, float(p.lower),
-                     float(p.upper))
-
-
-def fly_references(references: np.ndarray, laws: Sequence[AltitudeLaw],
-                   rate_hz: float = RATE_HZ) -> closed_loop.ClosedLoopResult:
-    """Fly every row of ``references`` (B, K+1, 3: r, v_ref, a_ref) with its own law."""
-    dt = 1.0 / rate_hz
-    return closed_loop.simulate(references, ControllerBatch(list(laws), dt), dt)
-
-
-def _channels(designs: list[Design], rate_hz: float) -> np.ndarray:
-    """Samples (r, v_ref, a_ref) of designs (any mix of problems): (B, K+1, 3)."""
-    out = [None] * len(designs)
-    groups: dict[int, list[int]] = {}
-    for i, d in enumerate(designs):
-        groups.setdefault(id(d.problem), []).append(i)
-    for rows in groups.values():
-        ch = channel_samples(designs[rows[0]].problem, np.stack([designs[i].z for i in rows]),
-                             rate_hz)
-        for j, i in enumerate(rows):
-            out[i] = ch[j]
-    return np.stack(out)
-
-
-def record_of(design: Design, law: AltitudeLaw, flight_id: int, channels: np.ndarray,
-              state: np.ndarray, thrust: np.ndarray, rate_hz: float,
-              bag: str = 'offline') -> FlightRecord:
-    """The FlightRecord of one offline flight (samples at k / rate_hz, as the graph's)."""
-    t_ns = flight.step_times_ns(channels.shape[0], 1.0 / rate_hz)
-    return FlightRecord(flight_id=flight_id, bag=bag,
-                        design=design_values(design, law, flight_id, rate_hz),
-                        controller=describe_law(law), reference_t_ns=t_ns.copy(),
-                        reference_z=channels[:, 0].copy(), t_ns=t_ns, state=state,
-                        thrust=thrust, reference_rates=channels[:, 1:].copy())
-
-
-def fly_designs(designs: list[Design], laws: list[AltitudeLaw], rate_hz: float = RATE_HZ,
-                first_id: int = 0, bag: str = 'offline') -> list[FlightRecord]:
-    """Fly designs (any mix of controllers) in one batch; one FlightRecord per design."""
-    if not designs:
-        return []
-    ch = _channels(designs, rate_hz)
-    result = fly_references(ch, laws, rate_hz)
-    return [record_of(d, laws[i], first_id + i, ch[i], result.state[i], result.thrust[i],
-                      rate_hz, bag) for i, d in enumerate(designs)]
+           'OfflineBackend', 'StudyRun', 'StudySettings', 'designer_for', 'fly_designs',
+           'fly_references', 'run_offline_study', 'single_thread_blas']
 
 
 class OfflineBackend:
@@ -119,7 +60,7 @@ class OfflineBackend:
 
     def designer(self, law: AltitudeLaw) -> TrajectoryDesigner:
         """The designer of a controller's problem."""
-        return designer_for(law, self.settings)
+        return designer_for(self.settings.problem(law))
 
     def _design(self, law: AltitudeLaw, request: FlightRequest, c: int | None) -> Design:
         designer = self.designer(law)
@@ -140,7 +81,7 @@ class OfflineBackend:
             designs += ds
             laws += [law] * len(ds)
             owner += [c] * len(ds)
-        ch = _channels(designs, self.rate_hz) if designs else np.zeros((0, 2, 3))
+        ch = channels_of(designs, self.rate_hz) if designs else np.zeros((0, 2, 3))
         refs, bases = [ch], []
         if basis:
             self._laws = [law for law, _ in batches]
@@ -196,7 +137,7 @@ class OfflineBackend:
 
         def direct(mu: float) -> float:
             d = designer.solve(mu)
-            flown = fly_references(_channels([d], self.rate_hz), [law], self.rate_hz)
+            flown = fly_references(channels_of([d], self.rate_hz), [law], self.rate_hz)
             return float(flown.cost[0])
         return direct
 
@@ -223,18 +164,3 @@ def run_offline_study(settings: StudySettings = StudySettings()) -> StudyRun:
     """
     with single_thread_blas():
         return run_study(OfflineBackend(settings), settings)
-
-
-def estimator_comparison(law: AltitudeLaw, settings: StudySettings) -> dict:
-    """Beyond the paper: design and pseudo fronts of one controller for eq24, eq29 and eq30."""
-    mus = settings.sweep_mus()
-    out = {}
-    for name in ('eq24', 'eq29', 'eq30'):
-        s = dataclasses.replace(settings, estimator=name)
-        designs = designer_for(law, s).sweep(mus)
-        result = fly_references(_channels(designs, settings.rate_hz), [law] * len(designs),
-                                settings.rate_hz)
-        out[name] = {'mu': mus.tolist(), 'J_design': [float(d.J) for d in designs],
-                     'E_design': [float(d.E) for d in designs],
-                     'actual_J': result.cost.tolist(), 'actual_E': result.error.tolist()}
-    return out

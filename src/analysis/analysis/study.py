@@ -187,16 +187,3 @@ def run_study(backend: FlightBackend, settings: StudySettings,
         run.records += [f.record for f in flown]
     run.seconds = time.perf_counter() - start
     return run
-
-
-def design_values(design, law: AltitudeLaw, plan_id: int, rate_hz: float) -> dict:
-    """The design metrics of a design, as the planner node publishes them."""
-    p = design.problem
-    mu = math.nan if design.mu is None else float(design.mu)
-    return {'plan_id': plan_id, 'design': design.kind, 'mu': mu,
-            'J_design': float(design.J), 'E_design': float(design.E),
-            'estimator': p.estimator, 'lambda': float(p.lam), 'law': law.name,
-            'controller': law.spec, 'controller_id': law.controller_id,
-            'knots': int(p.knots), 'horizon': float(p.horizon), 'target': float(p.target),
-            'sample_rate': float(rate_hz), 'status': design.status,
-            'solver_path': design.solver_path}

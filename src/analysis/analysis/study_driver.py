@@ -1,32 +1,27 @@
 """Driver node of the live study: sets parameters, waits for the graph, flies, measures.
 
-The node talks to the graph only through its public interface (:mod:`quad_sim.interface`):
-it sets the controller's law and the planner's controller/mu/design through the ROS
-parameter services (rcl_interfaces/srv/SetParameters), waits for the planner's new
-``design_metrics`` (new plan_id, status ok, the requested values) and for the controller's
-``controller_status`` to name the same controller id and reference digest (with the
-reference rates where the law uses them), calls ``start_flight`` and collects
-the flight's states and thrusts until its ``flight_end``. The actual cost and error it hands
-back are computed by :func:`analysis.frontier.flight_metrics` on what it received, the same
-function the bag analysis uses. Spun by its own EventsExecutor, always with a timeout.
+A :class:`~analysis.flight_client.FlightClient` (the one client that flies flights) that talks
+to the graph only through its public interface (:mod:`quad_sim.interface`): it sets the
+controller's law and the planner's controller/mu/design through the ROS parameter services
+(rcl_interfaces/srv/SetParametersAtomically: the combination is validated), waits for the
+planner's new ``design_metrics`` (new plan_id, status ok, the requested values) and for the
+controller's ``controller_status`` to name the same controller id and reference digest (with
+the reference rates where the law uses them), flies, and waits for the recorder. The actual
+cost and error it hands back are computed by :func:`analysis.frontier.flight_metrics` on
+what it received, the same function the bag analysis uses.
 """
 from dataclasses import dataclass
-import re
-import time
 
 from altitude_lqr.altitude_law import AltitudeLaw, law_from_status
 from altitude_lqr.reference import reference_with_rates
 from diagnostic_msgs.msg import DiagnosticStatus
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import Path
 import numpy as np
 from rcl_interfaces.srv import SetParametersAtomically
-from rclpy.experimental import EventsExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from analysis.flight_client import FlightClient, RecordedFlight
 from analysis.flight_record import FlightRecord
 from analysis.frontier import FlightMetrics, flight_metrics
 from quad_sim import interface
@@ -35,8 +30,6 @@ from quad_sim import interface
 RECORDER_STATUS_TOPIC = '/recorder/status'
 PLANNER = '/planner'
 CONTROLLER = '/controller'
-
-parse_values = interface.parse_status
 
 
 @dataclass
@@ -48,22 +41,16 @@ class LiveFlight:
     end: dict
 
 
-class StudyDriver(Node):
+class StudyDriver(FlightClient):
     """Sets the study's parameters over ROS, flies flights and measures them."""
 
     def __init__(self, name: str = 'study_driver', timeout: float = 30.0,
                  recorder: bool = False) -> None:
-        super().__init__(name)
+        super().__init__(name, record=True)
         self.timeout = float(timeout)
-        self.executor_ = EventsExecutor()
-        self.executor_.add_node(self)
         self.metrics: dict | None = None
-        self.status: dict | None = None
         self.path: Path | None = None
         self.knots: dict[int, tuple] = {}
-        self._states: list[Odometry] = []
-        self._thrusts: list[JointState] = []
-        self._events: list[DiagnosticStatus] = []
         #: latched messages received per topic (the recorder must have at least as many)
         self.latched_counts = {interface.DESIGN_METRICS_TOPIC: 0, interface.REFERENCE_TOPIC: 0,
                                interface.CONTROLLER_STATUS_TOPIC: 0}
@@ -75,30 +62,21 @@ class StudyDriver(Node):
                                  interface.LATCHED_QOS)
         self.create_subscription(DiagnosticStatus, interface.DESIGN_METRICS_TOPIC,
                                  self._on_metrics, interface.LATCHED_QOS)
-        self.create_subscription(DiagnosticStatus, interface.CONTROLLER_STATUS_TOPIC,
-                                 self._on_status, interface.LATCHED_QOS)
         self.create_subscription(Path, interface.REFERENCE_TOPIC, self._on_path,
                                  interface.LATCHED_QOS)
         self.create_subscription(JointTrajectory, interface.REFERENCE_KNOTS_TOPIC,
                                  self._on_knots, interface.LATCHED_QOS)
-        self.create_subscription(Odometry, interface.STATE_TOPIC, self._states.append,
-                                 interface.STREAM_QOS)
-        self.create_subscription(JointState, interface.THRUST_TOPIC, self._thrusts.append,
-                                 interface.STREAM_QOS)
-        self.create_subscription(DiagnosticStatus, interface.FLIGHT_EVENTS_TOPIC,
-                                 self._events.append, interface.EVENTS_QOS)
         self._set = {node: self.create_client(SetParametersAtomically,
                                               f'{node}/set_parameters_atomically')
                      for node in (PLANNER, CONTROLLER)}
-        self._start = self.create_client(Trigger, interface.START_FLIGHT_SERVICE)
 
     # -- callbacks (no math: store what arrived) -------------------------------------------
     def _on_metrics(self, msg: DiagnosticStatus) -> None:
-        self.metrics = parse_values(msg)
+        self.metrics = interface.parse_status(msg)
         self.latched_counts[interface.DESIGN_METRICS_TOPIC] += 1
 
     def _on_status(self, msg: DiagnosticStatus) -> None:
-        self.status = parse_values(msg)
+        super()._on_status(msg)
         self.latched_counts[interface.CONTROLLER_STATUS_TOPIC] += 1
 
     def _on_path(self, msg: Path) -> None:
@@ -115,29 +93,17 @@ class StudyDriver(Node):
             del self.knots[old]
 
     def _on_recorder(self, msg: DiagnosticStatus) -> None:
-        self.recorder_status = parse_values(msg)
+        self.recorder_status = interface.parse_status(msg)
 
-    # -- helpers ----------------------------------------------------------------------------
-    def spin_until(self, predicate, what: str, timeout: float | None = None) -> None:
-        """Spin until ``predicate()`` holds; TimeoutError naming ``what`` otherwise."""
-        limit = self.timeout if timeout is None else timeout
-        deadline = time.monotonic() + limit
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise TimeoutError(f'timed out after {limit:g} s waiting for {what}')
-            self.executor_.spin_once(timeout_sec=0.02)
-
+    # -- graph ------------------------------------------------------------------------------
     def wait_for_graph(self) -> None:
-        """Wait for the parameter services, the sim's services and the 1 kHz topics."""
+        """Wait for the parameter services, the sim, the controller and the latched data."""
         for node, client in self._set.items():
-            self.spin_until(client.service_is_ready, f'{node}/set_parameters_atomically')
-        self.spin_until(self._start.service_is_ready, interface.START_FLIGHT_SERVICE)
-        self.spin_until(lambda: (self.count_publishers(interface.THRUST_TOPIC) >= 1
-                                 and self.count_subscribers(interface.STATE_TOPIC) >= 2
-                                 and self.count_subscribers(interface.THRUST_TOPIC) >= 2),
-                        'the controller and sim on the state and thrust topics')
+            self.spin_until(client.service_is_ready, self.timeout,
+                            f'{node}/set_parameters_atomically')
+        super().wait_for_graph(self.timeout)
         self.spin_until(lambda: self.metrics is not None and self.status is not None,
-                        'the latched design_metrics and controller_status')
+                        self.timeout, 'the latched design_metrics and controller_status')
 
     def set_parameters(self, node: str, values: dict) -> None:
         """Set parameters of ``node`` atomically; RuntimeError with the refusal reason.
@@ -147,12 +113,9 @@ class StudyDriver(Node):
         """
         request = SetParametersAtomically.Request()
         request.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
-        future = self._set[node].call_async(request)
-        self.spin_until(future.done, f'{node}/set_parameters_atomically')
-        result = future.result().result
+        result = self.call(self._set[node], request, self.timeout).result
         if not result.successful:
             raise RuntimeError(f'{node} refused {values}: {result.reason}')
-
     def configure(self, law: AltitudeLaw, mu: float = 0.0, design: str = 'weighted_sum',
                   error_weight: float = 0.0) -> dict:
         """Set controller and planner for one flight; return the design metrics in force.
@@ -185,15 +148,15 @@ class StudyDriver(Node):
             if m.get('status') == 'failed':
                 raise RuntimeError(f'planner failed for {law.spec} mu {mu}: {m}')
             return all(m.get(k) == v for k, v in wanted.items())
-        self.spin_until(planned, f'design_metrics for {law.spec} mu {mu} ({design})')
+        self.spin_until(planned, self.timeout, f'design_metrics for {law.spec} mu {mu} ({design})')
         digest = self.metrics['reference_digest']
         rates = 'yes' if law.uses_reference_rates else 'unused'
-        self.spin_until(lambda: (self.status is not None
-                                 and self.status.get('reference_digest') == digest
-                                 and self.status.get('controller_id') == cid
-                                 and self.status.get('reference_rates') == rates
-                                 and self.path is not None
-                                 and interface.path_digest(self.path) == digest),
+        def tracking():
+            st = self.status
+            return (st is not None and st.get('reference_digest') == digest
+                    and st.get('controller_id') == cid and st.get('reference_rates') == rates
+                    and self.path is not None and interface.path_digest(self.path) == digest)
+        self.spin_until(tracking, self.timeout,
                         f'controller_status tracking reference {digest} with {law.spec}')
         return dict(self.metrics)
 
@@ -203,7 +166,7 @@ class StudyDriver(Node):
         A recorder that joins late receives the last message of each latched topic once.
         """
         self.recorder = True
-        self._ends_before = sum(1 for ev in self._events if ev.name == interface.FLIGHT_END)
+        self._ends_before = self.flight_ends
         self._latched_before = {t: n - 1 for t, n in self.latched_counts.items() if n > 0}
 
     def wait_recorder_latched(self) -> None:
@@ -216,71 +179,47 @@ class StudyDriver(Node):
             st = self.recorder_status or {}
             return all(st.get(f'count {topic}', -1) >= n - self._latched_before.get(topic, 0)
                        for topic, n in self.latched_counts.items())
-        self.spin_until(caught_up, f'the recorder to receive the latched topics '
+        self.spin_until(caught_up, self.timeout, f'the recorder to receive the latched topics '
                         f'{self.latched_counts}')
 
     def fly(self) -> LiveFlight:
-        """Start a flight, collect it until its flight_end, and measure it."""
+        """Fly the flight configured, wait for the recorder, and measure it."""
         if self.recorder:
             self.wait_recorder_latched()
         metrics = dict(self.metrics)
         path = self.path
         controller = law_from_status(self.status or {})
-        self._states.clear()
-        self._thrusts.clear()
-        future = self._start.call_async(Trigger.Request())
-        self.spin_until(future.done, interface.START_FLIGHT_SERVICE)
-        response = future.result()
-        match = re.search(r'flight_id=(\d+)', response.message)
-        if not response.success or match is None:
-            raise RuntimeError(f'start_flight refused: {response.message}')
-        flight_id = int(match.group(1))
-
-        def end_marker():
-            for ev in self._events:
-                values = interface.key_values(ev)
-                if ev.name == interface.FLIGHT_END and values.get('flight_id') == str(flight_id):
-                    return values
-            return None
-        self.spin_until(lambda: end_marker() is not None, f'flight_end of flight {flight_id}',
-                        timeout=self.timeout + 60.0)
-        end = end_marker()
-        steps = int(end['steps'])
-        self.spin_until(lambda: len(self._states) >= steps + 1 and len(self._thrusts) >= steps,
-                        f'{steps + 1} states and {steps} thrusts of flight {flight_id}', 5.0)
+        flown = super().fly(timeout=self.timeout + 60.0)
         if self.recorder:
             # The bag pairs latched data with flights by receive time: never publish the next
             # design before the recorder has seen this flight's end.
-            ends = sum(1 for ev in self._events
-                       if ev.name == interface.FLIGHT_END) - self._ends_before
+            ends = self.flight_ends - self._ends_before
             self.spin_until(lambda: (self.recorder_status is not None and
                                      self.recorder_status.get('flight_end', -1) >= ends),
-                            f'the recorder to receive flight_end of flight {flight_id}',
-                            timeout=self.timeout + 60.0)
-        if end.get('status', 'ok') != 'ok':
-            raise RuntimeError(f'flight {flight_id} ended with status {end.get("status")}')
-        record = self._record(flight_id, metrics, controller, path, steps)
-        return LiveFlight(record=record, metrics=flight_metrics(record), end=end)
+                            self.timeout + 60.0,
+                            f'the recorder to receive flight_end of flight {flown.flight_id}')
+        if flown.end.get('status', 'ok') != 'ok':
+            raise RuntimeError(f'flight {flown.flight_id} ended with status '
+                               f'{flown.end.get("status")}')
+        record = self._record(flown, metrics, controller, path)
+        return LiveFlight(record=record, metrics=flight_metrics(record), end=flown.end)
 
-    def _record(self, flight_id: int, metrics: dict, controller: dict, path: Path,
-                steps: int) -> FlightRecord:
-        state_by_ns = {interface.ns_from_time(m.header.stamp): m for m in self._states}
-        thrust_by_ns = {interface.ns_from_time(m.header.stamp): m for m in self._thrusts}
-        t_ns = np.array(sorted(state_by_ns), dtype=np.int64)[:steps + 1]
-        state = np.array([interface.odometry_to_state(state_by_ns[t]) for t in t_ns])
-        thrust = np.array([interface.joint_state_to_thrust(thrust_by_ns[t]) for t in t_ns[:-1]])
+    def _record(self, flown: RecordedFlight, metrics: dict, controller: dict,
+                path: Path) -> FlightRecord:
+        steps = int(flown.end['steps'])
+        t_ns = flown.state_ns[:steps + 1]
+        if flown.state.shape[0] < steps + 1 or not np.array_equal(
+                flown.thrust_ns[:steps], t_ns[:steps]):
+            raise RuntimeError(f'flight {flown.flight_id}: {flown.state.shape[0]} states and '
+                               f'{flown.thrust.shape[0]} commands do not cover {steps} steps')
         ref_t, ref_z = interface.path_to_reference(path)
         knots = self.knots.get(interface.path_issued_ns(path))
         rates = None
         if knots is not None:
             samples = reference_with_rates(ref_t, ref_z, knots[0], knots[2])
             rates = np.stack([samples.v, samples.a], axis=-1)
-        return FlightRecord(flight_id=flight_id, bag='live', design=metrics,
+        return FlightRecord(flight_id=flown.flight_id, bag='live', design=metrics,
                             controller=controller, reference_t_ns=ref_t, reference_z=ref_z,
-                            t_ns=t_ns, state=state, thrust=thrust, end_status='ok',
+                            t_ns=t_ns, state=flown.state[:steps + 1],
+                            thrust=flown.thrust[:steps], end_status='ok',
                             reference_rates=rates)
-
-    def close(self) -> None:
-        """Destroy the node (the caller shuts rclpy down)."""
-        self.executor_.remove_node(self)
-        self.destroy_node()

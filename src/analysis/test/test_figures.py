@@ -4,7 +4,7 @@ from analysis.study import pole_specs
 import numpy as np
 import pytest
 
-from analysis import figures, offline_study
+from analysis import figures, offline_flights, offline_study
 
 POLES = ((-10.0, -100.0), (-20.0, -200.0), (-50.0, -500.0))
 
@@ -17,7 +17,9 @@ def drawn(tmp_path_factory):
     run = offline_study.run_offline_study(settings)
     controllers = [analyse_controller(g)
                    for g in group_by_controller([flight_metrics(r) for r in run.records])]
-    comparison = offline_study.estimator_comparison(settings.laws()[1], settings)
+    law = settings.laws()[1]
+    comparison = offline_flights.estimator_comparison(law, settings.problem(law),
+                                                      settings.sweep_mus())
     records = {(r.bag, r.flight_id): r for r in run.records}
     return controllers, figures.all_figures(controllers, records, out, comparison)
 

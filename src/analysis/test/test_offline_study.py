@@ -30,7 +30,7 @@ def study():
 
 
 def _cost(poles, settings, mu):
-    designer = offline_study.designer_for(law_from_spec(poles_spec(*poles)), settings)
+    designer = offline_study.designer_for(settings.problem(law_from_spec(poles_spec(*poles))))
     _, z = reference_samples(designer.solve(mu))
     gains = gains_from_poles(*poles)
     return float(closed_loop.simulate(z, lambda s, r: rotor_thrusts(s, r, gains)).cost[0])

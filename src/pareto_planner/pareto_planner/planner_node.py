@@ -29,7 +29,13 @@ from rclpy.parameter import Parameter
 from trajectory_msgs.msg import JointTrajectory
 
 from pareto_planner.estimators import ESTIMATORS
-from pareto_planner.planning import DESIGN_KINDS, MAX_KNOTS, Planner, PlanSettings
+from pareto_planner.planning import (
+    DESIGN_KINDS,
+    MAX_KNOTS,
+    Planner,
+    PlanSettings,
+    design_metrics,
+)
 from quad_sim import interface
 
 #: parameter name -> PlanSettings field
@@ -145,9 +151,8 @@ class PlannerNode(Node):
         path.header.frame_id = knots.header.frame_id = self._frame_id
         for pose in path.poses:
             pose.header.frame_id = self._frame_id
-        values.update(mu=design.mu, J_design=design.J, E_design=design.E,
-                      status=design.status, solver_path=design.solver_path,
-                      reference_digest=interface.path_digest(path))
+        values = design_metrics(design, s.law, self._plan_id, s.sample_rate)
+        values['reference_digest'] = interface.path_digest(path)
         self._metrics_pub.publish(interface.status_message('design_metrics', values,
                                                            message='design ok'))
         self._knots_pub.publish(knots)

@@ -47,6 +47,22 @@ def _real(name: str, value) -> float:
     return float(value)
 
 
+def design_metrics(design: Design, law: AltitudeLaw, plan_id: int, rate_hz: float) -> dict:
+    """The design metrics of a plan, as the planner node publishes them (Eq. 32: J, E).
+
+    The one schema of ``/planner/design_metrics``; the offline study's records carry the same.
+    """
+    p = design.problem
+    return {'plan_id': plan_id, 'design': design.kind,
+            'mu': math.nan if design.mu is None else float(design.mu),
+            'J_design': float(design.J), 'E_design': float(design.E),
+            'estimator': p.estimator, 'lambda': float(p.lam), 'law': law.name,
+            'controller': law.spec, 'controller_id': law.controller_id,
+            'knots': int(p.knots), 'horizon': float(p.horizon), 'target': float(p.target),
+            'sample_rate': float(rate_hz), 'status': design.status,
+            'solver_path': design.solver_path}
+
+
 @dataclass(frozen=True)
 class PlanSettings:
     """Everything a plan depends on (the planner node's parameters)."""

@@ -1,11 +1,14 @@
-"""A driver node for the graph: publishes a reference, starts a flight, records it.
+"""The one client that flies flights on the graph: start a flight, collect it, end marker.
 
-Used by the system tests, ``scripts/ramp_flight.py`` and the benchmarks: it publishes the
-reference Path (latched), waits until the controller reports tracking it, calls
-``start_flight`` and collects the states, thrusts and the FLIGHT_END marker of that flight.
-The node is spun by its own EventsExecutor, always with a timeout (see rclpy notes).
+Used by the study driver (:class:`analysis.study_driver.StudyDriver`, which adds the planner
+and controller parameters and the recorder), the system tests, ``scripts/ramp_flight.py`` and
+the benchmarks. It can publish a reference Path (latched, with its knots) itself, waits until
+the controller reports tracking it, calls ``start_flight`` and collects the states, thrusts
+and the FLIGHT_END marker of that flight. The node is spun by its own EventsExecutor, always
+with a timeout (see rclpy notes).
 """
 from dataclasses import dataclass
+import re
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -41,15 +44,12 @@ class FlightClient(Node):
         self.record = record
         self.executor_ = EventsExecutor()
         self.executor_.add_node(self)
-        self._ref_pub = self.create_publisher(Path, interface.REFERENCE_TOPIC,
-                                              interface.LATCHED_QOS)
-        self._knots_pub = self.create_publisher(JointTrajectory,
-                                                interface.REFERENCE_KNOTS_TOPIC,
-                                                interface.LATCHED_QOS)
+        self._ref_pub = self._knots_pub = None     # made on first use: no idle publisher
         self._states: list[Odometry] = []
         self._thrusts: list[JointState] = []
         self._thrust_stamps: set[int] = set()
         self._events: list[DiagnosticStatus] = []
+        self.flight_ends = 0                   # flight_end markers heard since start-up
         self.controller_status: dict[str, str] | None = None
         if record:
             self.create_subscription(Odometry, interface.STATE_TOPIC, self._states.append,
@@ -57,7 +57,7 @@ class FlightClient(Node):
             self.create_subscription(JointState, interface.THRUST_TOPIC, self._on_thrust,
                                      interface.STREAM_QOS)
         self.create_subscription(DiagnosticStatus, interface.FLIGHT_EVENTS_TOPIC,
-                                 self._events.append, interface.EVENTS_QOS)
+                                 self._on_event, interface.EVENTS_QOS)
         self.create_subscription(DiagnosticStatus, interface.CONTROLLER_STATUS_TOPIC,
                                  self._on_status, interface.LATCHED_QOS)
         self._start = self.create_client(Trigger, interface.START_FLIGHT_SERVICE)
@@ -69,6 +69,17 @@ class FlightClient(Node):
 
     def _on_status(self, msg: DiagnosticStatus) -> None:
         self.controller_status = interface.key_values(msg)
+
+    def _on_event(self, msg: DiagnosticStatus) -> None:
+        self._events.append(msg)
+        if msg.name == interface.FLIGHT_END:
+            self.flight_ends += 1
+
+    @property
+    def status(self) -> dict | None:
+        """The latest controller_status, parsed (:func:`quad_sim.interface.parse_status`)."""
+        st = self.controller_status
+        return None if st is None else interface.parse_status(st)
 
     def spin_until(self, predicate, timeout: float, what: str) -> None:
         """Spin until ``predicate()`` holds; TimeoutError naming ``what`` after ``timeout`` s."""
@@ -86,6 +97,11 @@ class FlightClient(Node):
         issue stamp, as the planner publishes them.
         """
         msg = interface.reference_to_path(t, z, issued_ns)
+        if self._ref_pub is None:
+            self._ref_pub = self.create_publisher(Path, interface.REFERENCE_TOPIC,
+                                                  interface.LATCHED_QOS)
+            self._knots_pub = self.create_publisher(
+                JointTrajectory, interface.REFERENCE_KNOTS_TOPIC, interface.LATCHED_QOS)
         if knots is not None:
             self._knots_pub.publish(interface.knots_to_trajectory(
                 *knots, interface.path_issued_ns(msg)))
@@ -134,9 +150,10 @@ class FlightClient(Node):
     def start_flight(self) -> int:
         """Start a flight; return its flight id (RuntimeError if the sim refused)."""
         response = self.call(self._start)
-        if not response.success:
+        match = re.search(r'flight_id=(\d+)', response.message)
+        if not response.success or match is None:
             raise RuntimeError(f'start_flight refused: {response.message}')
-        return int(response.message.split('=')[1].split()[0])
+        return int(match.group(1))
 
     def stop_flight(self) -> Trigger.Response:
         """Abort the running flight."""
