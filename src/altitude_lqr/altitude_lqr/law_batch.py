@@ -48,6 +48,9 @@ class ControllerBatch:
         self.single = None
         self._groups: list[tuple[np.ndarray | slice, AltitudeLaw]] = []
         self._rowwise: list[tuple[int, AltitudeLaw]] = []
+        self._whole: AltitudeLaw | None = None
+        self._zeros = np.zeros(self.rows)
+        self._zeros.flags.writeable = False
         if self.rows == 1:
             self.single = copy.deepcopy(laws[0])
             self.single.reset(None, dt)
@@ -61,24 +64,40 @@ class ControllerBatch:
                 law.reset(len(rows), dt)
                 index = slice(None) if len(rows) == self.rows else np.array(rows)
                 self._groups.append((index, law))
+                if len(rows) == self.rows:
+                    self._whole = law
             else:
                 for i in rows:
                     law = copy.deepcopy(laws[i])
                     law.reset(None, dt)
                     self._rowwise.append((i, law))
 
+    @property
+    def uses_reference_rates(self) -> bool:
+        """Whether any law of the batch needs v_ref and a_ref (else altitude samples do)."""
+        laws = [self.single] if self.single is not None else (
+            [law for _, law in self._groups] + [law for _, law in self._rowwise])
+        return any(law.uses_reference_rates for law in laws)
+
     def __call__(self, state: np.ndarray, reference) -> tuple:
-        """(u1, u2) for the batch's states (B, 6) and reference samples (B, 3).
+        """(u1, u2) for the batch's states (B, 6) and reference samples (B, 3) or (B,).
 
         A batch of one takes the state (6,) and the sample (r, v_ref, a_ref) as floats.
+        Altitude samples alone ((B,), or one float) mean v_ref = a_ref = 0.
         """
         if self.single is not None:
-            r, v_ref, a_ref = reference
+            r, v_ref, a_ref = (reference, 0.0, 0.0) if isinstance(reference, float) else reference
             total = self.single.thrust_sum(float(state[plant.Y]), float(state[plant.YDOT]),
                                            r, v_ref, a_ref)
             return thrusts_from_sum(state, float(total), self.pd, self.model)
         y, v = state[:, plant.Y], state[:, plant.YDOT]
-        r, v_ref, a_ref = reference[:, R], reference[:, V_REF], reference[:, A_REF]
+        if reference.ndim == 1:
+            r, v_ref, a_ref = reference, self._zeros, self._zeros
+        else:
+            r, v_ref, a_ref = reference[:, R], reference[:, V_REF], reference[:, A_REF]
+        if self._whole is not None:          # one law class for every row: one call
+            total = self._whole.thrust_sum(y, v, r, v_ref, a_ref)
+            return thrusts_from_sum(state, total, self.pd, self.model)
         total = np.empty(self.rows)
         for index, law in self._groups:
             total[index] = law.thrust_sum(y[index], v[index], r[index], v_ref[index],

@@ -41,13 +41,24 @@ def designer_for(p: DesignProblem) -> TrajectoryDesigner:
 
 def fly_references(references: np.ndarray, laws: Sequence[AltitudeLaw],
                    rate_hz: float = RATE_HZ) -> closed_loop.ClosedLoopResult:
-    """Fly every row of ``references`` (B, K+1, 3: r, v_ref, a_ref) with its own law."""
+    """Fly every row of ``references`` (B, K+1, 3: r, v_ref, a_ref) with its own law.
+
+    ``references`` may also be (B, K+1) altitude samples alone (laws without rates); when no
+    law uses the rates the simulator gets those (a third of the data per step, the same
+    numbers).
+    """
     dt = 1.0 / rate_hz
-    return closed_loop.simulate(references, ControllerBatch(list(laws), dt), dt)
+    control = ControllerBatch(list(laws), dt)
+    if references.ndim == 3 and not control.uses_reference_rates:
+        references = references[..., 0]
+    return closed_loop.simulate(references, control, dt)
 
 
-def channels_of(designs: list[Design], rate_hz: float) -> np.ndarray:
-    """Samples (r, v_ref, a_ref) of designs (any mix of problems): (B, K+1, 3)."""
+def channels_of(designs: list[Design], rate_hz: float, rates: bool = True) -> np.ndarray:
+    """Samples (r, v_ref, a_ref) of designs (any mix of problems): (B, K+1, 3).
+
+    Without ``rates``, the altitude samples alone: (B, K+1).
+    """
     out = [None] * len(designs)
     groups: dict[int, list[int]] = {}
     for i, d in enumerate(designs):
@@ -55,6 +66,7 @@ def channels_of(designs: list[Design], rate_hz: float) -> np.ndarray:
     for rows in groups.values():
         ch = channel_samples(designs[rows[0]].problem, np.stack([designs[i].z for i in rows]),
                              rate_hz)
+        ch = ch if rates else ch[..., 0]
         for j, i in enumerate(rows):
             out[i] = ch[j]
     return np.stack(out)
@@ -65,11 +77,13 @@ def record_of(design: Design, law: AltitudeLaw, flight_id: int, channels: np.nda
               bag: str = 'offline') -> FlightRecord:
     """The FlightRecord of one offline flight (samples at k / rate_hz, as the graph's)."""
     t_ns = flight.step_times_ns(channels.shape[0], 1.0 / rate_hz)
+    rates = channels[:, 1:].copy() if channels.ndim == 2 else None
+    z = channels[:, 0] if channels.ndim == 2 else channels
     return FlightRecord(flight_id=flight_id, bag=bag,
                         design=design_metrics(design, law, flight_id, rate_hz),
                         controller=describe_law(law), reference_t_ns=t_ns.copy(),
-                        reference_z=channels[:, 0].copy(), t_ns=t_ns, state=state,
-                        thrust=thrust, reference_rates=channels[:, 1:].copy())
+                        reference_z=z.copy(), t_ns=t_ns, state=state,
+                        thrust=thrust, reference_rates=rates)
 
 
 def fly_designs(designs: list[Design], laws: list[AltitudeLaw], rate_hz: float = RATE_HZ,

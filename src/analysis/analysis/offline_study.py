@@ -81,12 +81,15 @@ class OfflineBackend:
             designs += ds
             laws += [law] * len(ds)
             owner += [c] * len(ds)
-        ch = channels_of(designs, self.rate_hz) if designs else np.zeros((0, 2, 3))
+        # the rate channels only where a law of the batch uses them (same flights otherwise)
+        rates = any(law.uses_reference_rates for law, _ in batches)
+        ch = (channels_of(designs, self.rate_hz, rates) if designs
+              else np.zeros((0, 2, 3) if rates else (0, 2)))
         refs, bases = [ch], []
         if basis:
             self._laws = [law for law, _ in batches]
             for law, _ in batches:
-                b = (basis_references(self.settings.problem(law), self.rate_hz)
+                b = (basis_references(self.settings.problem(law), self.rate_hz, rates)
                      if law.linear_in_reference else None)
                 bases.append(b)
                 if b is not None:
@@ -137,7 +140,8 @@ class OfflineBackend:
 
         def direct(mu: float) -> float:
             d = designer.solve(mu)
-            flown = fly_references(channels_of([d], self.rate_hz), [law], self.rate_hz)
+            flown = fly_references(channels_of([d], self.rate_hz, law.uses_reference_rates),
+                                   [law], self.rate_hz)
             return float(flown.cost[0])
         return direct
 

@@ -32,8 +32,8 @@ class BasisReferences:
 
     sample: np.ndarray     # (K+1, n): reference samples = sample @ z
     columns: np.ndarray    # knot variables the samples depend on (non-zero columns of sample)
-    references: np.ndarray  # (1 + len(columns), K+1, 3): zero, then (r, v_ref, a_ref) of
-    #                         the unit vector of column j
+    references: np.ndarray  # (1 + len(columns), K+1[, 3]): zero, then the samples (r, or
+    #                         r, v_ref, a_ref) of the unit vector of column j
 
 
 def _check_level(acc: np.ndarray, state: np.ndarray) -> None:
@@ -44,12 +44,20 @@ def _check_level(acc: np.ndarray, state: np.ndarray) -> None:
                          'not linear in the reference and superposition does not hold')
 
 
-def basis_references(problem: DesignProblem, rate_hz: float = 1000.0) -> BasisReferences:
-    """The zero reference and the samples of each unit knot vector the samples depend on."""
+def basis_references(problem: DesignProblem, rate_hz: float = 1000.0,
+                     rates: bool = True) -> BasisReferences:
+    """The zero reference and the samples of each unit knot vector the samples depend on.
+
+    With ``rates`` the references carry (r, v_ref, a_ref), else the altitude r alone (for
+    laws that do not use the rates: the same flights, a third of the data).
+    """
     _, s = sample_matrix(problem, rate_hz)
     sv, sa = rate_matrices(problem, rate_hz)
     columns = np.flatnonzero(np.any(s != 0.0, axis=0) | np.any(sv != 0.0, axis=0)
                              | np.any(sa != 0.0, axis=0))
+    if not rates:
+        refs = np.vstack([np.zeros(s.shape[0]), s[:, columns].T])
+        return BasisReferences(s, columns, refs)
     channels = np.stack([s[:, columns].T, sv[:, columns].T, sa[:, columns].T], axis=-1)
     refs = np.concatenate([np.zeros((1,) + channels.shape[1:]), channels])
     return BasisReferences(s, columns, refs)
@@ -155,7 +163,7 @@ def closed_loop_response(problem: DesignProblem, controller: AltitudeLaw | tuple
     """Fly the basis references of ``problem`` with the controller (one batch)."""
     law = as_law(controller)
     check_superposable(law)
-    basis = basis_references(problem, rate_hz)
+    basis = basis_references(problem, rate_hz, law.uses_reference_rates)
     dt = 1.0 / rate_hz
     flown = closed_loop.simulate(
         basis.references, ControllerBatch([law] * basis.references.shape[0], dt), dt=dt)

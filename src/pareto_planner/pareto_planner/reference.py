@@ -5,6 +5,7 @@ between knots: on [t_k, t_k+1] with tau = t - t_k,
 ``y(t) = y_k + v_k tau + (v_k+1 - v_k) tau^2 / (2h)``, which reproduces y_k+1 by Eq. (27).
 The samples are linear in the knot variables z = [y; v; a]: ``samples = S @ z``.
 """
+import functools
 import math
 
 from altitude_lqr.reference import rate_interpolation
@@ -24,11 +25,22 @@ def sample_times(horizon: float, rate_hz: float) -> np.ndarray:
     return np.arange(count + 1) * (1.0 / rate_hz)
 
 
+@functools.lru_cache(maxsize=32)
+def _matrices(knots: int, horizon: float, rate_hz: float) -> tuple[np.ndarray, ...]:
+    """(t, S, Wv, Wa) of a problem's samples, read-only, built once per (N, T, rate)."""
+    t = sample_times(horizon, rate_hz)
+    h = horizon / knots
+    out = (t, interpolation_matrix(t, knots, h)) + rate_interpolation(t, knots, h)
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
 def sample_matrix(problem: DesignProblem, rate_hz: float = 1000.0
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Return sample times t and the matrix S with ``reference(t) = S @ [y; v; a]``."""
-    t = sample_times(problem.horizon, rate_hz)
-    return t, interpolation_matrix(t, problem.knots, problem.step)
+    t, s, _, _ = _matrices(problem.knots, problem.horizon, float(rate_hz))
+    return t, s
 
 
 def interpolation_matrix(t: np.ndarray, knots: int, h: float) -> np.ndarray:
@@ -64,9 +76,8 @@ def rate_matrices(problem: DesignProblem, rate_hz: float = 1000.0
     constant between knots), as the controller node computes them from the published knots
     (:func:`altitude_lqr.reference.rate_interpolation`).
     """
-    t = sample_times(problem.horizon, rate_hz)
+    t, _, wv, wa = _matrices(problem.knots, problem.horizon, float(rate_hz))
     n1 = problem.knots + 1
-    wv, wa = rate_interpolation(t, problem.knots, problem.step)
     sv = np.zeros((t.size, 3 * n1))
     sa = np.zeros((t.size, 3 * n1))
     sv[:, n1:2 * n1] = wv
@@ -77,7 +88,8 @@ def rate_matrices(problem: DesignProblem, rate_hz: float = 1000.0
 def channel_samples(problem: DesignProblem, z: np.ndarray, rate_hz: float = 1000.0
                     ) -> np.ndarray:
     """Samples (r, v_ref, a_ref) of the designs of knots z (B, n) of one problem: (B, K+1, 3)."""
-    _, s = sample_matrix(problem, rate_hz)
-    sv, sa = rate_matrices(problem, rate_hz)
+    _, s, wv, wa = _matrices(problem.knots, problem.horizon, float(rate_hz))
     z = np.atleast_2d(np.asarray(z, dtype=float))
-    return np.stack([z @ s.T, z @ sv.T, z @ sa.T], axis=-1)
+    n1 = problem.knots + 1
+    v = z[:, n1:2 * n1]            # the rates depend on the knot velocities only
+    return np.stack([z @ s.T, v @ wv.T, v @ wa.T], axis=-1)
