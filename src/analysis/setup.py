@@ -26,6 +26,7 @@ setup(
         'console_scripts': [
             'recorder=analysis.recorder_node:main',
             'replay=analysis.replay_cli:main',
+            'reindex=analysis.reindex_cli:main',
             'analyze=analysis.analyze_cli:main',
             'experiment=analysis.experiment_cli:main',
         ],

@@ -1,9 +1,15 @@
 """Read MCAP bags back into flights (:class:`analysis.flight_record.FlightRecord`).
 
-The reader streams each MCAP file front to back (``mcap.stream_reader.StreamReader``, no
-seeking, no summary needed), so a truncated bag still yields every complete chunk. Messages
-are deserialised with ``rclpy.serialization.deserialize_message`` (C, fast) into the class
-named by the channel's schema (``pkg/msg/Type``).
+The reader walks each MCAP file front to back (``mcap.stream_reader.StreamReader``, no summary
+needed), so a truncated bag still yields every complete chunk. Every chunk is decompressed and
+checked against its CRC on its own: a damaged chunk is skipped and named in the problems, the
+rest of the file is used. When the record framing itself is damaged, the reader continues at
+the next chunk the summary's chunk index names (if the summary passes its CRC), else at the
+next chunk found by its record header that passes its CRC. Messages are deserialised with
+``rclpy.serialization.deserialize_message`` (C, fast) into the class named by the channel's
+schema (``pkg/msg/Type``). A bag is a ``.mcap`` file or a rosbag2 directory (its
+``metadata.yaml`` and ``*.mcap`` files; the ``metadata.yaml`` path itself is accepted too).
+:func:`read_bags` reads several bags and counts a bag or flight given twice once.
 
 A flight is what the simulator flew between its ``flight_start`` and ``flight_end`` markers
 (matched by ``flight_id``). Each topic keeps its publisher's order, but the order *across*
@@ -14,14 +20,15 @@ received before the flight_start. Problems are collected, never raised: a damage
 what is intact plus a list of one-line problems that name the file.
 """
 from dataclasses import dataclass, field
+import hashlib
+import io
 import os
 import pathlib
-import struct
 from typing import Iterator
+import zlib
 
-from mcap.exceptions import InvalidMagic, McapError
-from mcap.records import Channel, DataEnd, Footer, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 import numpy as np
 from rclpy.serialization import deserialize_message
 import yaml
@@ -34,11 +41,20 @@ from quad_sim import interface
 _FLIGHT_TOPICS = frozenset(message_types.STUDY_TOPICS) - {interface.CLOCK_TOPIC}
 #: Receive-time slack around a flight's markers when matching runs to flights [ns].
 MATCH_SLACK_NS = 200_000_000
+#: MCAP framing (spec): magic, record header (opcode u8, length u64), footer record.
+_MAGIC = b'\x89MCAP0\r\n'
+_RECORD_HEADER = 9
+_FOOTER_RECORD = _RECORD_HEADER + 8 + 8 + 4
+#: Largest uncompressed chunk the reader accepts (a damaged size field must not allocate).
+MAX_CHUNK_BYTES = 1 << 30
+#: A chunk record's bytes from its opcode to its compression name (opcode, length, start and
+#: end time, uncompressed size, CRC, name length): used to find chunks after damaged framing.
+_CHUNK_NAME_OFFSET = _RECORD_HEADER + 8 + 8 + 8 + 4 + 4
 
 
 @dataclass
 class BagContents:
-    """What :func:`read_bag` found in a bag."""
+    """What :func:`read_bag` found in a bag (``truncated``: data was lost, intact part used)."""
 
     path: str
     flights: list[FlightRecord]
@@ -60,82 +76,231 @@ class RawMessage:
 
 @dataclass
 class _Scan:
-    """Channels and messages of one MCAP file, and what went wrong reading it."""
+    """Channels and messages of one bag, what went wrong reading it, its files' SHA-256."""
 
     channels: dict[str, dict] = field(default_factory=dict)
     messages: list[RawMessage] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
     truncated: bool = False
+    digests: list[str] = field(default_factory=list)
 
 
 def mcap_files(path: str | os.PathLike) -> list[pathlib.Path]:
-    """The MCAP files of a bag: the file itself, or a rosbag2 directory's files in order."""
+    """The MCAP files of a bag: the file itself, or a rosbag2 directory's files in order.
+
+    A directory's files are those its ``metadata.yaml`` lists (each once) when they all exist,
+    else its ``*.mcap`` files (a recorder killed before writing metadata.yaml); a path to a
+    ``metadata.yaml`` stands for its directory. Raises FileNotFoundError if ``path`` does not
+    exist.
+    """
     path = pathlib.Path(path)
     if not path.exists():
         raise FileNotFoundError(f'{path}: no such bag')
+    if path.is_file() and path.name == 'metadata.yaml':
+        path = path.parent
     if path.is_file():
         return [path]
     meta = path / 'metadata.yaml'
-    if meta.exists():
+    if meta.is_file():
         try:
             info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
-            files = [path / name for name in info['relative_file_paths']]
-            if files and all(f.exists() for f in files):
+            files = list(dict.fromkeys(path / name for name in info['relative_file_paths']))
+            if files and all(f.is_file() for f in files):
                 return files
-        except (yaml.YAMLError, KeyError, TypeError):
+        except (yaml.YAMLError, KeyError, TypeError, ValueError, OSError):
             pass
-    return sorted(path.glob('*.mcap'))
+    return sorted(f for f in path.glob('*.mcap') if f.is_file())
+
+
+def _summary(data: bytes, name: str, problems: list[str]) -> tuple[dict, dict, list[int]]:
+    """Schemas, channels and chunk offsets of a file's summary, if its CRC holds.
+
+    Returns empty results for a file without footer or summary; a summary whose CRC fails is
+    reported and not used.
+    """
+    empty: tuple[dict, dict, list[int]] = ({}, {}, [])
+    footer_at = len(data) - len(_MAGIC) - _FOOTER_RECORD
+    if footer_at < len(_MAGIC) or data[-len(_MAGIC):] != _MAGIC:
+        return empty
+    try:
+        footer = next(StreamReader(io.BytesIO(data[footer_at:-len(_MAGIC)]), skip_magic=True,
+                                   record_size_limit=_FOOTER_RECORD).records)
+        if not isinstance(footer, Footer) or footer.summary_start == 0:
+            return empty
+        if not len(_MAGIC) <= footer.summary_start <= footer_at:
+            raise ValueError(f'summary start {footer.summary_start} outside the file')
+        if footer.summary_crc != 0 and footer.summary_crc != zlib.crc32(
+                data[footer.summary_start:len(data) - len(_MAGIC) - 4]):
+            raise CRCValidationError(footer.summary_crc, 0, footer)
+        schemas, channels, chunks = {}, {}, []
+        reader = StreamReader(io.BytesIO(data[footer.summary_start:]),
+                              skip_magic=True, record_size_limit=len(data))
+        for record in reader.records:
+            if isinstance(record, Schema):
+                schemas[record.id] = record
+            elif isinstance(record, Channel):
+                channels[record.id] = record
+            elif type(record).__name__ == 'ChunkIndex':
+                chunks.append(record.chunk_start_offset)
+    except StopIteration:
+        return empty
+    except Exception as exc:  # noqa: BLE001 - a damaged summary is reported, never raised
+        problems.append(f'{name}: summary section damaged ({type(exc).__name__}): not used')
+        return empty
+    return schemas, channels, sorted(chunks)
+
+
+def _resync(data: bytes, start: int, chunk_offsets: list[int]) -> int | None:
+    """Offset of the next chunk record at or after ``start``: from the summary, else searched.
+
+    The search looks for a chunk record header naming zstd or lz4 compression; a false match
+    fails the chunk's CRC and is skipped by the caller like any damaged chunk.
+    """
+    later = [o for o in chunk_offsets if o >= start]
+    if later:
+        return later[0]
+    if chunk_offsets:
+        return None
+    found = [i - _CHUNK_NAME_OFFSET + 4 for i in (data.find(b'\x04\x00\x00\x00zstd', start +
+                                                        _CHUNK_NAME_OFFSET),
+                                              data.find(b'\x03\x00\x00\x00lz4', start +
+                                                        _CHUNK_NAME_OFFSET)) if i >= 0]
+    found = [i for i in found if i >= start and data[i] == 0x06]
+    return min(found) if found else None
+
+
+def _chunk_records(chunk: Chunk) -> list:
+    """The records of a chunk after decompression and its CRC check (raises if damaged).
+
+    A CRC of 0 means the writer computed none (MCAP spec): such a chunk is not checked.
+    """
+    if chunk.uncompressed_size > MAX_CHUNK_BYTES:
+        raise ValueError(f'uncompressed size {chunk.uncompressed_size} implausible')
+    return breakup_chunk(chunk, validate_crc=True)
 
 
 def _scan_file(path: pathlib.Path, topics: set[str] | None, scan: _Scan) -> None:
-    """Stream one MCAP file into ``scan``; stop at the first damaged record."""
-    schemas: dict[int, str] = {}
-    channel_ids: dict[int, str] = {}
-    seen_end = False
+    """Read one MCAP file into ``scan``: skip and name damaged chunks, never raise."""
     try:
-        with open(path, 'rb') as stream:
-            for record in StreamReader(stream, skip_magic=False).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record.name
-                elif isinstance(record, Channel):
-                    channel_ids[record.id] = record.topic
-                    if record.topic not in scan.channels:
-                        scan.channels[record.topic] = {
-                            'type': schemas.get(record.schema_id, ''),
-                            'encoding': record.message_encoding,
-                            'metadata': dict(record.metadata)}
-                elif isinstance(record, Message):
-                    topic = channel_ids.get(record.channel_id)
-                    if topic is None or (topics is not None and topic not in topics):
-                        continue
-                    scan.messages.append(RawMessage(
-                        topic, scan.channels[topic]['type'], record.data, record.log_time,
-                        record.publish_time))
-                elif isinstance(record, (DataEnd, Footer)):
-                    seen_end = True
-    except InvalidMagic:
+        data = path.read_bytes()
+    except OSError as exc:
+        scan.problems.append(f'{path}: unreadable ({exc})')
+        return
+    scan.digests.append(hashlib.sha256(data).hexdigest())
+    if not data.startswith(_MAGIC):
         scan.problems.append(f'{path}: not an MCAP file (no MCAP magic at its start)')
         return
-    except (McapError, EOFError, OSError, ValueError, KeyError, IndexError, struct.error,
-            RuntimeError) as exc:
+    summary_schemas, summary_channels, chunk_offsets = _summary(data, str(path), scan.problems)
+    schemas = {i: s.name for i, s in summary_schemas.items()}
+    channel_ids: dict[int, str] = {}
+    unknown = [0]
+
+    def channel(record: Channel) -> None:
+        channel_ids[record.id] = record.topic
+        if record.topic not in scan.channels:
+            scan.channels[record.topic] = {
+                'type': schemas.get(record.schema_id, ''),
+                'encoding': record.message_encoding, 'metadata': dict(record.metadata)}
+
+    for record in summary_channels.values():
+        channel(record)
+
+    def take(record) -> None:
+        if isinstance(record, Schema):
+            schemas[record.id] = record.name
+        elif isinstance(record, Channel):
+            channel(record)
+        elif isinstance(record, Message):
+            topic = channel_ids.get(record.channel_id)
+            if topic is None:
+                unknown[0] += 1
+            elif topics is None or topic in topics:
+                scan.messages.append(RawMessage(topic, scan.channels[topic]['type'],
+                                                record.data, record.log_time,
+                                                record.publish_time))
+
+    stream = io.BytesIO(data)
+    position, seen_end, damaged, chunk_number = len(_MAGIC), False, 0, 0
+    while not seen_end:
+        stream.seek(position)
+        reader = StreamReader(stream, skip_magic=True, emit_chunks=True,
+                              record_size_limit=len(data))
+        try:
+            for record in reader.records:
+                if isinstance(record, Chunk):
+                    chunk_number += 1
+                    try:
+                        records = _chunk_records(record)
+                    except Exception as exc:  # noqa: BLE001 - any damage skips the chunk only
+                        damaged += 1
+                        scan.problems.append(
+                            f'{path}: chunk {chunk_number} at byte {position} (log time '
+                            f'{record.message_start_time}..{record.message_end_time}) damaged '
+                            f'({type(exc).__name__}): skipped')
+                        records = []
+                    for inner in records:
+                        take(inner)
+                else:
+                    take(record)
+                if isinstance(record, DataEnd) and record.data_section_crc not in (
+                        0, zlib.crc32(data[:position])):
+                    damaged += 1
+                    scan.problems.append(f'{path}: data section CRC mismatch (damage outside '
+                                         f'the message chunks or in a skipped record)')
+                position = stream.tell()
+                if isinstance(record, (DataEnd, Footer)):
+                    seen_end = True
+                    break
+            else:
+                break
+        except Exception as exc:  # noqa: BLE001 - damaged framing: continue at the next chunk
+            following = _resync(data, position + 1, chunk_offsets)
+            if following is None and type(exc).__name__ == 'EndOfFile':
+                break   # truncated: reported below
+            damaged += 1
+            scan.problems.append(
+                f'{path}: damaged record at byte {position} ({type(exc).__name__}); '
+                + ('continued at the next chunk' if following is not None else
+                   'nothing after it is readable'))
+            if following is None:
+                break
+            position = following
+    if unknown[0]:
+        scan.problems.append(f'{path}: {unknown[0]} messages of a channel whose record was lost '
+                             f'(damaged chunk, no usable summary): dropped')
+    if damaged:
         scan.truncated = True
-        scan.problems.append(f'{path}: truncated or damaged after {len(scan.messages)} '
-                             f'messages ({type(exc).__name__}: {exc}); read what is intact')
-        return
     if not seen_end:
         scan.truncated = True
         scan.problems.append(f'{path}: truncated (no data end / footer); read what is intact')
+    elif data[-len(_MAGIC):] != _MAGIC:
+        scan.truncated = True
+        scan.problems.append(f'{path}: truncated after its data section (no footer); every '
+                             f'chunk read')
 
 
 def scan_bag(path: str | os.PathLike, topics=None) -> _Scan:
-    """Channels and raw messages of every MCAP file of a bag, in file order."""
+    """Channels and raw messages of every MCAP file of a bag, in file order.
+
+    Raises FileNotFoundError for a missing path, nothing else. A file whose bytes equal an
+    earlier file's of the same bag is named and skipped.
+    """
     files = mcap_files(path)
     scan = _Scan()
     if not files:
         scan.problems.append(f'{path}: no .mcap file in the bag directory')
     wanted = None if topics is None else set(topics)
     for file in files:
-        _scan_file(file, wanted, scan)
+        before = list(scan.digests)
+        sub = _Scan(channels=scan.channels, digests=scan.digests)
+        _scan_file(file, wanted, sub)
+        if sub.digests[len(before):] and sub.digests[-1] in before:
+            scan.problems.append(f'{file}: the same bytes as an earlier file of the bag: '
+                                 f'skipped')
+            continue
+        scan.messages += sub.messages
+        scan.problems += sub.problems
+        scan.truncated = scan.truncated or sub.truncated
     return scan
 
 
@@ -149,6 +314,57 @@ def iter_messages(path: str | os.PathLike, topics=None) -> Iterator[tuple[str, o
     for raw in iter_raw(path, topics):
         yield raw.topic, deserialize_message(raw.data, message_types.message_class(
             raw.type_name)), raw.log_time
+
+
+def bag_digest(path: str | os.PathLike) -> str:
+    """SHA-256 over the bytes of a bag's MCAP files (equal for a copy of the bag)."""
+    digest = hashlib.sha256()
+    for file in mcap_files(path):
+        with open(file, 'rb') as stream:
+            while block := stream.read(1 << 20):
+                digest.update(block)
+    return digest.hexdigest()
+
+
+def _flight_key(flight: FlightRecord) -> tuple:
+    return (flight.flight_id, repr(flight.markers), flight.t_ns.tobytes(),
+            flight.state.tobytes(), flight.thrust.tobytes())
+
+
+def read_bags(paths: list[str | os.PathLike]) -> list[BagContents]:
+    """:func:`read_bag` for each path; a bag or a flight given twice is counted once.
+
+    A bag whose MCAP bytes equal an earlier one's (the same path twice, a copy, a directory
+    and its file) is not read again: its contents have no flights and one problem naming the
+    first. A flight equal to one of an earlier bag (same id, markers, stamps, states and
+    thrusts; e.g. a reindexed copy) is dropped from the later bag with a problem line. Raises
+    FileNotFoundError for a missing path, like read_bag.
+    """
+    out: list[BagContents] = []
+    seen_bags: dict[str, str] = {}
+    seen_flights: dict[tuple, str] = {}
+    for path in paths:
+        name = str(path)
+        digest = bag_digest(path)
+        if digest in seen_bags:
+            out.append(BagContents(path=name, flights=[], topic_counts={}, problems=[
+                f'{name}: the same bag as {seen_bags[digest]} (duplicate): its flights are '
+                f'counted once']))
+            continue
+        seen_bags[digest] = name
+        contents = read_bag(path)
+        kept = []
+        for flight in contents.flights:
+            key = _flight_key(flight)
+            if key in seen_flights:
+                contents.problems.append(f'{name}: flight {flight.flight_id} duplicates a '
+                                         f'flight of {seen_flights[key]}: counted once')
+            else:
+                seen_flights[key] = name
+                kept.append(flight)
+        contents.flights = kept
+        out.append(contents)
+    return out
 
 
 def _parse_value(text: str):

@@ -8,8 +8,10 @@ profile ``ros2``, one ``ros2msg`` schema per type (full definition, see
 and chunk indexes and a summary, plus a ``rosbag2`` metadata record at the end.
 
 ``write`` is a buffered append into the open chunk; a chunk is compressed and written when it
-reaches ``chunk_size`` bytes. ``close`` writes the open chunk, the summary and metadata.yaml.
-No rclpy import: the caller hands over bytes.
+reaches ``chunk_size`` bytes or at :meth:`BagWriter.flush` (the recorder flushes on time, so a
+killed process loses at most what arrived since the last flush). Chunks carry CRCs and the
+data section a CRC too. ``close`` writes the open chunk, the summary and metadata.yaml. An
+existing output is never overwritten. No rclpy import: the caller hands over bytes.
 """
 import datetime
 import io
@@ -27,10 +29,10 @@ COMPRESSION = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                'none': CompressionType.NONE}
 
 
-def default_output(directory: str = 'results') -> str:
-    """``results/bag_<UTC time>``: the recorder's default bag path."""
-    stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%d_%H%M%S_%f')
-    return os.path.join(directory, f'bag_{stamp}')
+def default_output(directory: str = '.', now: datetime.datetime | None = None) -> str:
+    """``rosbag2_YYYY_MM_DD-HH_MM_SS`` (local time) in ``directory``, as ``ros2 bag record``."""
+    stamp = (now or datetime.datetime.now()).strftime('%Y_%m_%d-%H_%M_%S')
+    return os.path.join(directory, f'rosbag2_{stamp}')
 
 
 class BagWriter:
@@ -44,26 +46,28 @@ class BagWriter:
         if chunk_size < 1024:
             raise ValueError(f'chunk_size must be at least 1024 bytes, got {chunk_size}')
         path = pathlib.Path(path)
+        if path.exists() or path.is_symlink():
+            raise FileExistsError(f'output {path} already exists (never overwritten)')
         if path.suffix == '.mcap':
             self.directory = None
             self.mcap_path = path
             path.parent.mkdir(parents=True, exist_ok=True)
         else:
-            if path.exists() and (not path.is_dir() or any(path.iterdir())):
-                raise FileExistsError(f'bag directory {path} already exists and is not empty')
-            path.mkdir(parents=True, exist_ok=True)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.mkdir()   # raises FileExistsError if another writer just created it
             self.directory = path
             self.mcap_path = path / f'{path.name}_0.mcap'
         self.path = str(path)
         self.compression = compression
-        self._stream = open(self.mcap_path, 'wb')
+        self._stream = open(self.mcap_path, 'xb')
         self._writer = Writer(self._stream, chunk_size=chunk_size,
-                              compression=COMPRESSION[compression])
+                              compression=COMPRESSION[compression], enable_data_crcs=True)
         self._writer.start(profile=message_types.PROFILE, library='pareto_stiffness analysis')
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._topics: dict[str, dict] = {}
         self.counts: dict[str, int] = {}
+        self.unflushed = 0
         self.first_ns: int | None = None
         self.last_ns: int | None = None
         self.closed = False
@@ -94,10 +98,22 @@ class BagWriter:
                                  log_time_ns if publish_time_ns is None else publish_time_ns,
                                  self.counts[topic])
         self.counts[topic] += 1
+        self.unflushed += 1
         if self.first_ns is None:
             self.first_ns = log_time_ns
         self.first_ns = min(self.first_ns, log_time_ns)
         self.last_ns = log_time_ns if self.last_ns is None else max(self.last_ns, log_time_ns)
+
+    def flush(self) -> None:
+        """Close the open chunk (if it holds a message) and hand it to the OS.
+
+        After this, everything written so far survives the process being killed (not a power
+        loss: no fsync); a file without footer is readable by :mod:`analysis.bag_reader` and
+        rewritten into a complete bag by ``reindex``.
+        """
+        if self.unflushed and not self.closed:
+            self._writer.flush()
+            self.unflushed = 0
 
     def metadata(self) -> dict:
         """rosbag2's ``metadata.yaml`` content (``rosbag2_bagfile_information``) for this bag."""
