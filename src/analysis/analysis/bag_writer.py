@@ -47,7 +47,8 @@ class BagWriter:
             raise ValueError(f'chunk_size must be at least 1024 bytes, got {chunk_size}')
         path = pathlib.Path(path)
         if path.exists() or path.is_symlink():
-            raise FileExistsError(f'output {path} already exists (never overwritten)')
+            full = ' and is not empty' if path.is_dir() and any(path.iterdir()) else ''
+            raise FileExistsError(f'output {path} already exists{full} (never overwritten)')
         if path.suffix == '.mcap':
             self.directory = None
             self.mcap_path = path
