@@ -32,7 +32,7 @@ COMPRESSION = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
 def default_output(directory: str = '.', now: datetime.datetime | None = None) -> str:
     """``rosbag2_YYYY_MM_DD-HH_MM_SS`` (local time) in ``directory``, as ``ros2 bag record``."""
     stamp = (now or datetime.datetime.now()).strftime('%Y_%m_%d-%H_%M_%S')
-    return os.path.join(directory, f'rosbag2_{stamp}')
+    return str(pathlib.Path(directory) / f'rosbag2_{stamp}')
 
 
 class BagWriter:
@@ -69,6 +69,7 @@ class BagWriter:
         self._topics: dict[str, dict] = {}
         self.counts: dict[str, int] = {}
         self.unflushed = 0
+        self.flushed = 0
         self.first_ns: int | None = None
         self.last_ns: int | None = None
         self.closed = False
@@ -114,6 +115,7 @@ class BagWriter:
         """
         if self.unflushed and not self.closed:
             self._writer.flush()
+            self.flushed += self.unflushed
             self.unflushed = 0
 
     def metadata(self) -> dict:

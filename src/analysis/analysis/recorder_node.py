@@ -10,10 +10,11 @@ log_time and publish_time are both the receive time (system clock, ns), as rosba
 without publisher timestamps. The channel QoS written is the one the study's publishers offer
 (:data:`analysis.message_types.STUDY_TOPICS`, from ``quad_sim.interface``), so latched topics
 latch again on replay. A latched ``/recorder/status`` (DiagnosticStatus ``recorder_status``:
-output, messages, flight_end, subscribed, and per topic ``count <topic>`` and ``publishers
-<topic>``, the publishers matched) is published at
-start and every ``status_period`` s, so a driver can wait until the recorder is subscribed and
-has everything before stopping it with SIGINT/SIGTERM, which flushes and closes the bag.
+output, messages, messages_flushed (in the file: they survive a SIGKILL), flight_end,
+flights_flushed and last_flushed_flight (below), subscribed, and per topic ``count <topic>``
+and ``publishers <topic>``, the publishers matched) is published at start and every
+``status_period`` s, so a driver can wait until the recorder is subscribed and has everything
+before stopping it with SIGINT/SIGTERM, which flushes and closes the bag.
 
 Durability: the open chunk is written to the file every ``flush_period`` s (0.1), so a
 SIGKILL loses at most that much of the streams (``reindex`` completes such a bag). The safe
@@ -248,6 +249,7 @@ class Recorder(Node):
     def publish_status(self) -> None:
         """Publish the latched recorder status (what was received so far)."""
         values = {'output': self.output, 'messages': self.received,
+                  'messages_flushed': self.writer.flushed,
                   'flight_end': self.flight_ends, 'flights_flushed': self.flights_flushed,
                   'last_flushed_flight': self.last_flushed_flight,
                   'subscribed': ','.join(self.topics)}

@@ -27,7 +27,7 @@ def test_existing_empty_directory_is_refused(tmp_path):
 
 def test_default_output_is_a_timestamped_rosbag2_folder():
     now = datetime.datetime(2026, 12, 15, 4, 5, 6)
-    assert default_output('.', now) == './rosbag2_2026_12_15-04_05_06'
+    assert default_output('.', now) == 'rosbag2_2026_12_15-04_05_06'
     assert default_output('out', now) == 'out/rosbag2_2026_12_15-04_05_06'
 
 
