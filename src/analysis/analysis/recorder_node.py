@@ -213,7 +213,10 @@ class Recorder(Node):
             write(topic, data, time.time_ns())
             self.received += 1
             if flight_stream:
-                progress.stamp(topic, stream_stamp_ns(topic, data))
+                try:
+                    progress.stamp(topic, stream_stamp_ns(topic, data))
+                except Exception:  # noqa: BLE001 - recorded as it came; only its stamp is lost
+                    return
                 if progress.pending:
                     self._flush_complete_flights()
         return callback
