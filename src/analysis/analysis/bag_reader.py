@@ -27,7 +27,8 @@ import pathlib
 from typing import Iterator
 import zlib
 
-from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
+from mcap.exceptions import EndOfFile
+from mcap.records import Channel, Chunk, ChunkIndex, DataEnd, Footer, Message, Schema
 from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 import numpy as np
 from rclpy.serialization import deserialize_message
@@ -47,10 +48,11 @@ _RECORD_HEADER = 9
 _FOOTER_RECORD = _RECORD_HEADER + 8 + 8 + 4
 #: Largest uncompressed chunk the reader accepts (a damaged size field must not allocate).
 MAX_CHUNK_BYTES = 1 << 30
-#: A chunk record's bytes from its opcode to its compression name (opcode, length, start and
-#: end time, uncompressed size, CRC, name length): used to find chunks after damaged framing.
-_CHUNK_NAME_OFFSET = _RECORD_HEADER + 8 + 8 + 8 + 4 + 4
-
+#: Offset of a chunk record's compression name (u32 length, text) from its opcode byte (after
+#: the record header, start and end time, uncompressed size and CRC); used to find chunks
+#: after damaged framing.
+_CHUNK_COMPRESSION_AT = _RECORD_HEADER + 8 + 8 + 8 + 4
+_CHUNK_COMPRESSIONS = (b'\x04\x00\x00\x00zstd', b'\x03\x00\x00\x00lz4')
 
 @dataclass
 class BagContents:
@@ -140,7 +142,7 @@ def _summary(data: bytes, name: str, problems: list[str]) -> tuple[dict, dict, l
                 schemas[record.id] = record
             elif isinstance(record, Channel):
                 channels[record.id] = record
-            elif type(record).__name__ == 'ChunkIndex':
+            elif isinstance(record, ChunkIndex):
                 chunks.append(record.chunk_start_offset)
     except StopIteration:
         return empty
@@ -157,15 +159,15 @@ def _resync(data: bytes, start: int, chunk_offsets: list[int]) -> int | None:
     fails the chunk's CRC and is skipped by the caller like any damaged chunk.
     """
     later = [o for o in chunk_offsets if o >= start]
-    if later:
-        return later[0]
-    if chunk_offsets:
-        return None
-    found = [i - _CHUNK_NAME_OFFSET + 4 for i in (data.find(b'\x04\x00\x00\x00zstd', start +
-                                                        _CHUNK_NAME_OFFSET),
-                                              data.find(b'\x03\x00\x00\x00lz4', start +
-                                                        _CHUNK_NAME_OFFSET)) if i >= 0]
-    found = [i for i in found if i >= start and data[i] == 0x06]
+    if later or chunk_offsets:
+        return later[0] if later else None
+    found = []
+    for name in _CHUNK_COMPRESSIONS:
+        at = data.find(name, start + _CHUNK_COMPRESSION_AT)
+        while at >= 0 and data[at - _CHUNK_COMPRESSION_AT] != 0x06:   # not a chunk opcode
+            at = data.find(name, at + 1)
+        if at >= 0:
+            found.append(at - _CHUNK_COMPRESSION_AT)
     return min(found) if found else None
 
 
@@ -255,7 +257,7 @@ def _scan_file(path: pathlib.Path, topics: set[str] | None, scan: _Scan) -> None
                 break
         except Exception as exc:  # noqa: BLE001 - damaged framing: continue at the next chunk
             following = _resync(data, position + 1, chunk_offsets)
-            if following is None and type(exc).__name__ == 'EndOfFile':
+            if following is None and isinstance(exc, EndOfFile):
                 break   # truncated: reported below
             damaged += 1
             scan.problems.append(
