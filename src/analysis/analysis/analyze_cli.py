@@ -143,21 +143,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-figures', action='store_true',
                         help='write summary.json, CSVs and report.md but no figures')
     args = parser.parse_args(argv)
-    from analysis.bag_reader import read_bag  # rclpy-free reader of H3
+    from analysis.bag_reader import read_bags
     records, problems, skipped, bags = [], [], [], []
-    for bag in args.bags:
-        path = pathlib.Path(bag)
-        if not path.is_file():
-            skipped.append(f'{bag}: no such file')
-            print(f'analyze: {bag}: no such file, skipped', file=sys.stderr)
-            continue
-        try:
-            contents = read_bag(str(path))
-        except Exception as exc:  # noqa: BLE001 - any unreadable bag is named and skipped
-            skipped.append(f'{bag}: unreadable: {exc}')
-            print(f'analyze: {bag}: unreadable ({exc}), skipped', file=sys.stderr)
-            continue
-        bags.append(str(path))
+    present = []
+    for bag in args.bags:          # an MCAP file or a rosbag2 folder (the recorder's default)
+        if not pathlib.Path(bag).exists():
+            skipped.append(f'{bag}: no such file or folder')
+            print(f'analyze: {bag}: no such file or folder, skipped', file=sys.stderr)
+        else:
+            present.append(bag)
+    try:
+        read = read_bags(present)      # a bag or a flight given twice is counted once
+    except Exception as exc:  # noqa: BLE001 - any unreadable input is named, nothing written
+        print(f'analyze: unreadable input: {exc}', file=sys.stderr)
+        return 2
+    for bag, contents in zip(present, read, strict=True):
+        bags.append(str(bag))
         for p in contents.problems:
             problems.append(f'{bag}: {p}')
             print(f'analyze: {bag}: {p}', file=sys.stderr)

@@ -192,12 +192,14 @@ class StudyDriver(FlightClient):
         flown = super().fly(timeout=self.timeout + 60.0)
         if self.recorder:
             # The bag pairs latched data with flights by receive time: never publish the next
-            # design before the recorder has seen this flight's end.
+            # design before the recorder holds this flight. Its safe point is
+            # flights_flushed (every stream up to the flight's end written and flushed), not
+            # the flight_end marker, after which a last thrust may still arrive.
             ends = self.flight_ends - self._ends_before
             self.spin_until(lambda: (self.recorder_status is not None and
-                                     self.recorder_status.get('flight_end', -1) >= ends),
+                                     self.recorder_status.get('flights_flushed', -1) >= ends),
                             self.timeout + 60.0,
-                            f'the recorder to receive flight_end of flight {flown.flight_id}')
+                            f'the recorder to flush flight {flown.flight_id}')
         if flown.end.get('status', 'ok') != 'ok':
             raise RuntimeError(f'flight {flown.flight_id} ended with status '
                                f'{flown.end.get("status")}')

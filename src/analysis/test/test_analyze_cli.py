@@ -176,3 +176,15 @@ def test_help_exits_zero(capsys):
         analyze_cli.main(['--help'])
     assert exc.value.code == 0
     assert '--out' in capsys.readouterr().out
+
+
+def test_rosbag2_folder_accepted_and_a_bag_given_twice_counted_once(flights, tmp_path):
+    folder = write_bag(tmp_path / 'rosbag2_study', flights)      # the recorder's layout
+    assert (folder / 'metadata.yaml').is_file()
+    out = tmp_path / 'out'
+    code = analyze_cli.main([str(folder), str(folder), '--out', str(out), '--no-estimators',
+                             '--no-figures'])
+    summary = _summary(out)
+    assert sum(c['flights'] for c in summary['controllers']) == len(flights)
+    assert any('duplicate' in p for p in summary['problems'])
+    assert code == 1 and summary['complete'] is False        # it says what it dropped
