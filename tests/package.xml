@@ -19,6 +19,8 @@
   <test_depend>diagnostic_msgs</test_depend>
   <test_depend>python3-catkin-pkg</test_depend>
   <test_depend>python3-rosbags</test_depend>
+  <test_depend>python3-yaml</test_depend>
+  <test_depend>mcap</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
