@@ -8,7 +8,14 @@ Lockstep: step k+1 is taken only with the command stamped t_k (``interface.step_
 commands with another stamp are ignored and counted, non-finite commands are rejected and
 never integrated. Realtime: a wall-clock tick steps the plant with the last valid command
 received (hover thrust before the first one) and counts steps that had no fresh command.
+
+Command authority (both modes): a flight is commanded by one publisher only, the first whose
+command it uses (its *commander*). The node passes each command's ``source``, an opaque
+identity of the publisher that sent it, or :class:`Unattributed` when it cannot tell which
+publisher that was. A command from any other source while the flight runs ends the flight
+with status ``command_conflict``; nothing from it is integrated.
 """
+from collections.abc import Hashable
 from dataclasses import dataclass, field
 import math
 
@@ -24,7 +31,14 @@ MODES = (LOCKSTEP, REALTIME)
 STEPPED = 'stepped'      # lockstep: the command was used and the plant advanced one step
 HELD = 'held'            # realtime: stored as the command to hold from the next tick on
 IGNORED = 'ignored'      # lockstep: stamped for another step (or flight not running)
-REJECTED = 'rejected'    # NaN or infinite thrust: never integrated
+REJECTED = 'rejected'    # NaN or infinite thrust, or a malformed message: never integrated
+CONFLICT = 'conflict'    # from a publisher other than the flight's commander: flight ended
+
+#: Status of a flight ended by a command from a second publisher.
+COMMAND_CONFLICT = 'command_conflict'
+
+#: Parameters that may change while a flight runs (none: each flight keeps its start values).
+LIVE_PARAMETERS: frozenset[str] = frozenset()
 
 
 def step_ns(k: int, dt: float = plant.DT) -> int:
@@ -35,6 +49,36 @@ def step_ns(k: int, dt: float = plant.DT) -> int:
 def step_times_ns(count: int, dt: float = plant.DT) -> np.ndarray:
     """:func:`step_ns` of steps 0..count-1 at once (same float products, same rounding)."""
     return np.rint(np.arange(count) * dt * 1e9).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class Unattributed:
+    """Source of a command whose publisher cannot be told: ``publishers`` were matched.
+
+    Never a flight's commander: while a flight runs, such a command ends it as a conflict
+    (with two publishers on the thrust topic either one may have sent it).
+    """
+
+    publishers: int
+
+    def __str__(self) -> str:
+        return f'unattributed (one of {self.publishers} matched publishers)'
+
+
+def parameter_change_refusal(flight: 'Flight | None', names: list[str]) -> str | None:
+    """Reason to refuse setting parameters ``names`` now, or None when they may be set.
+
+    Every flight keeps the configuration it started with (dt, duration, plant parameters of
+    Eqs. 7-9, mode): changes apply only between flights, so one flight is one plant.
+    """
+    if flight is None or not flight.running:
+        return None
+    held = sorted(set(names) - LIVE_PARAMETERS)
+    if not held:
+        return None
+    return (f'flight {flight.flight_id} is running (step {flight.k} of {flight.steps}): '
+            f'{", ".join(held)} can change only between flights; stop the flight or wait '
+            'for its flight_end')
 
 
 @dataclass
@@ -75,6 +119,9 @@ class Flight:
         self.stale_commands = 0
         self.rejected_commands = 0
         self.ignored_commands = 0
+        self.foreign_commands = 0
+        self.commander: Hashable | None = None
+        self.foreign_source: Hashable | None = None
         self.status = ''
         self._dt = config.dt
         self._params = config.params
@@ -95,7 +142,7 @@ class Flight:
         return self._expected_ns
 
     def end(self, status: str) -> None:
-        """End the flight with ``status`` ('ok', 'timeout', 'stopped', 'error')."""
+        """End the flight with ``status`` ('ok', 'timeout', 'stopped', 'command_conflict')."""
         if not self.status:
             self.status = status
 
@@ -106,23 +153,69 @@ class Flight:
         if self.k >= self.steps:
             self.status = 'ok'
 
-    def command(self, stamp_ns: int, u1: float, u2: float) -> str:
-        """Handle a thrust command stamped ``stamp_ns``; return what was done with it."""
+    def is_foreign(self, source: Hashable | None) -> bool:
+        """True if a command from ``source`` is not the flight's commander's.
+
+        ``None`` is a caller that tells no sources apart (one publisher by construction);
+        an :class:`Unattributed` source is always foreign; before the commander is known
+        every attributed source may still become it.
+        """
+        if source is None:
+            return False
+        if isinstance(source, Unattributed):
+            return True
+        return self.commander is not None and source != self.commander
+
+    def _conflict(self, source: Hashable) -> str:
+        self.foreign_commands += 1
+        self.foreign_source = source
+        self.end(COMMAND_CONFLICT)
+        return CONFLICT
+
+    def _use(self, source: Hashable | None) -> None:
+        if self.commander is None:
+            self.commander = source
+
+    def command(self, stamp_ns: int, u1: float, u2: float,
+                source: Hashable | None = None) -> str:
+        """Handle a thrust command stamped ``stamp_ns`` from ``source``; return the outcome.
+
+        While the flight runs a command from a source other than its commander ends it
+        (:data:`CONFLICT`) whatever it carries; the commander is the source of the first
+        command used (stepped in lockstep, held in realtime).
+        """
+        if self.running and self.is_foreign(source):
+            return self._conflict(source)
         if not (math.isfinite(u1) and math.isfinite(u2)):
             self.rejected_commands += 1
             return REJECTED
         if self.status:
             return IGNORED
         if self.config.mode == REALTIME:
+            self._use(source)
             self._held = (u1, u2)
             self._held_ns = stamp_ns
             return HELD
         if stamp_ns != self._expected_ns:
             self.ignored_commands += 1
             return IGNORED
+        self._use(source)
         self.commands_used += 1
         self._advance(u1, u2)
         return STEPPED
+
+    def malformed(self, source: Hashable | None = None) -> str:
+        """Handle a thrust message that carries no usable command (names, effort count).
+
+        Counted as rejected while the flight runs; from a foreign source it ends the flight
+        like any other command of that source (:meth:`command`).
+        """
+        if not self.running:
+            return IGNORED
+        if self.is_foreign(source):
+            return self._conflict(source)
+        self.rejected_commands += 1
+        return REJECTED
 
     def tick(self, wall_time: float) -> None:
         """Realtime: one wall-clock step with the held command (fresh if stamped t_k)."""
@@ -157,6 +250,10 @@ class Flight:
                   'commands_used': self.commands_used, 'stale_commands': self.stale_commands,
                   'rejected_commands': self.rejected_commands,
                   'ignored_commands': self.ignored_commands,
+                  'foreign_commands': self.foreign_commands,
+                  'commander': '' if self.commander is None else str(self.commander),
+                  'foreign_source': ('' if self.foreign_source is None
+                                     else str(self.foreign_source)),
                   'status': self.status or 'running', 'duration': float(wall_duration),
                   'dt': float(self._dt), 'sim_time': self.k * self._dt}
         values.update(self.period_stats())

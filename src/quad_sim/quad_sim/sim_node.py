@@ -3,8 +3,12 @@
 Publishes the state (nav_msgs/Odometry, mapping in :mod:`quad_sim.interface`) and /clock at
 every step, subscribes the rotor thrusts (sensor_msgs/JointState). Flights are started and
 aborted with std_srvs/Trigger services and announced with FLIGHT_START / FLIGHT_END markers.
-The stepping rules (lockstep, realtime) live in :mod:`quad_sim.flight`.
+The stepping rules (lockstep, realtime) and the command authority (one commanding publisher
+per flight) live in :mod:`quad_sim.flight`; this node only tells them which publisher sent
+each command. Invalid start-up parameters end the process with exit code 2 and one line on
+stderr; repeated identical errors are logged at most once per :data:`ERROR_LOG_PERIOD`.
 """
+import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -15,20 +19,73 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import QoSSubscriptionEventType
+from rclpy.exceptions import ParameterException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from quad_sim import flight as flight_core
-from quad_sim import interface, plant
+from quad_sim import interface, log_throttle, plant
 from quad_sim.node_main import spin_1khz_node
 
 #: Wall-clock period of the lockstep watchdog that enforces command_timeout [s].
 WATCHDOG_PERIOD = 0.05
 #: Lockstep: wall seconds after which an unanswered state t_0 is published again [s].
 RESEND_AFTER = 0.25
+#: At most one ERROR line per kind (malformed, non-finite command) in this many seconds [s].
+ERROR_LOG_PERIOD = 2.0
+
+
+def gid_text(gid) -> str:
+    """A publisher GID as ``ros2 topic info -v`` prints it (dotted hex bytes)."""
+    return '.'.join(format(b, '02x') for b in gid)
+
+
+class MatchedTotal:
+    """How many publishers a subscription has matched since it was created, read on demand.
+
+    rclpy 7.1.6 (Jazzy) gives no publisher GID with a message (its MessageInfo has time
+    stamps and sequence numbers only; EventsExecutor also fails on two-argument callbacks),
+    and a matched-event callback can run after the first message of the publisher it
+    announces. The subscription's matched status, taken synchronously here through rclpy's
+    own event handle, is current when a message is handled: its total count changes whenever
+    a publisher was matched since the last look, even if one left in between.
+    """
+
+    def __init__(self, subscription: Subscription) -> None:
+        self._total = 0
+        try:
+            with subscription.handle:
+                self._event = _rclpy.EventHandle(
+                    subscription.handle, QoSSubscriptionEventType.RCL_SUBSCRIPTION_MATCHED)
+        except (_rclpy.UnsupportedEventTypeError, AttributeError, TypeError):
+            self._event = None
+
+    def read(self) -> int | None:
+        """Publishers ever matched (None when the middleware cannot tell)."""
+        if self._event is None:
+            return None
+        with self._event:
+            info = self._event.take_event()
+        if info is not None:
+            self._total = int(info.total_count)
+        return self._total
+
+    def destroy(self) -> None:
+        """Release the event handle (before its subscription goes)."""
+        if self._event is not None:
+            self._event.destroy_when_not_in_use()
+            self._event = None
+
+
+class StartupRefused(Exception):
+    """The node cannot start with the parameters it was given (one line, exit code 2)."""
 
 
 def _range(low: float, high: float) -> list[FloatingPointRange]:
@@ -73,8 +130,12 @@ class SimNode(Node):
                                                 interface.CLOCK_QOS)
         self._events_pub = self.create_publisher(DiagnosticStatus, interface.FLIGHT_EVENTS_TOPIC,
                                                  interface.EVENTS_QOS)
-        self.create_subscription(JointState, interface.THRUST_TOPIC, self._on_thrust,
-                                 interface.STREAM_QOS)
+        self._thrust_sub = self.create_subscription(JointState, interface.THRUST_TOPIC,
+                                                    self._on_thrust, interface.STREAM_QOS)
+        self._matched_total = MatchedTotal(self._thrust_sub)
+        self._source_key: tuple | None = None
+        self._source: object = None
+        self._throttle = log_throttle.LogThrottle(ERROR_LOG_PERIOD)
         self.create_service(Trigger, interface.START_FLIGHT_SERVICE, self._on_start)
         self.create_service(Trigger, interface.STOP_FLIGHT_SERVICE, self._on_stop)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -101,10 +162,10 @@ class SimNode(Node):
                                         duration=value('flight_duration'), params=params)
 
     def _validate_parameters(self, parameters) -> SetParametersResult:
-        if self._flight is not None and self._flight.running:
-            return SetParametersResult(successful=False,
-                                       reason='a flight is running: stop it before changing '
-                                              'parameters')
+        refusal = flight_core.parameter_change_refusal(self._flight,
+                                                       [p.name for p in parameters])
+        if refusal is not None:
+            return SetParametersResult(successful=False, reason=refusal)
         try:
             self._read_config({p.name: p.value for p in parameters})
         except (ValueError, TypeError) as exc:
@@ -168,38 +229,76 @@ class SimNode(Node):
         self._ticker.cancel()
         values = fl.summary(time.monotonic() - self._wall_start)
         values['resent_initial_states'] = self._resent
-        level = DiagnosticStatus.OK if fl.status == 'ok' else DiagnosticStatus.ERROR
-        self._events_pub.publish(interface.status_message(
-            interface.FLIGHT_END, values, message=fl.status, level=level))
         text = ('flight %d ended: %s after %d steps (%d commands used, %d stale, %d rejected, '
-                '%d ignored)' % (fl.flight_id, fl.status, fl.k, fl.commands_used,
-                                 fl.stale_commands, fl.rejected_commands, fl.ignored_commands))
+                '%d ignored, %d foreign)' % (fl.flight_id, fl.status, fl.k, fl.commands_used,
+                                             fl.stale_commands, fl.rejected_commands,
+                                             fl.ignored_commands, fl.foreign_commands))
+        if fl.status == flight_core.COMMAND_CONFLICT:
+            text += (f': a command from {fl.foreign_source} while commanded by '
+                     f'{fl.commander or "(no command used yet)"}; nothing of it was integrated')
         # (rclpy refuses one call site logging at two severities: two call sites)
         if fl.status == 'ok':
             self.get_logger().info(text)
         else:
             self.get_logger().error(text)
+        # logged before the marker goes out: whoever saw flight_end can read the line
+        level = DiagnosticStatus.OK if fl.status == 'ok' else DiagnosticStatus.ERROR
+        self._events_pub.publish(interface.status_message(
+            interface.FLIGHT_END, values, message=fl.status, level=level))
+
+    def _command_source(self) -> object:
+        """Who sent the thrust message being handled: a publisher GID or Unattributed.
+
+        Cheap per message (matched count and total, a few us); the graph (~80 us) is asked
+        for the GIDs only when the set of matched publishers changed.
+        """
+        count = self._thrust_sub.get_publisher_count()
+        total = self._matched_total.read()
+        key = (count, total)
+        if total is None or key != self._source_key:
+            gids = [gid_text(info.endpoint_gid)
+                    for info in self.get_publishers_info_by_topic(interface.THRUST_TOPIC)]
+            if count == 1 and len(gids) == 1:
+                self._source = gids[0]
+            elif count == 1 and total is not None:
+                # the graph has not caught up with the match yet: the one matched publisher
+                # is still told apart from any other by when it was matched
+                self._source = f'matched publisher {total}'
+            else:
+                self._source = flight_core.Unattributed(count)
+            self._source_key = key
+        return self._source
+
+    def _log_throttled(self, kind: str, text: str) -> None:
+        suppressed = self._throttle.admit(kind, time.monotonic())
+        if suppressed is not None:
+            self.get_logger().error(log_throttle.with_suppressed(text, suppressed))
 
     def _on_thrust(self, msg: JointState) -> None:
         fl = self._flight
         if fl is None:
             return
+        source = self._command_source() if fl.running else None
         try:
             u1, u2 = interface.joint_state_to_thrust(msg)
         except ValueError as exc:
-            if fl.running:
-                fl.rejected_commands += 1
-            self.get_logger().error(f'malformed thrust command rejected: {exc}')
+            if fl.malformed(source) is flight_core.CONFLICT:
+                self._finish()
+            else:
+                self._log_throttled('malformed', f'malformed thrust command rejected: {exc}')
             return
         stamp = msg.header.stamp
-        outcome = fl.command(interface.ns_from_time(stamp), u1, u2)
+        outcome = fl.command(interface.ns_from_time(stamp), u1, u2, source)
         if outcome is flight_core.STEPPED:
             self._last_step_wall = time.monotonic()
             self._publish_state()
             if not fl.running:
                 self._finish()
+        elif outcome is flight_core.CONFLICT:
+            self._finish()
         elif outcome is flight_core.REJECTED:
-            self.get_logger().error(
+            self._log_throttled(
+                'non-finite',
                 f'thrust command with non-finite values rejected (u1={u1!r}, u2={u2!r}, '
                 f'stamp {stamp.sec}.{stamp.nanosec:09d}): never integrated')
 
@@ -232,10 +331,27 @@ class SimNode(Node):
             fl.end('timeout')
             self._finish()
 
+    def destroy_node(self) -> None:
+        """Release the matched-status handle, then the node."""
+        self._matched_total.destroy()
+        super().destroy_node()
+
+
+def _make_node() -> SimNode:
+    try:
+        return SimNode()
+    except (ValueError, ParameterException) as exc:  # FlightConfig, declare_parameter
+        raise StartupRefused(str(exc)) from None
+
 
 def main(args=None) -> None:
-    """Run the simulator node until Ctrl-C or SIGTERM."""
-    spin_1khz_node(SimNode, args)
+    """Run the simulator node until Ctrl-C or SIGTERM; exit code 2 on invalid parameters."""
+    try:
+        spin_1khz_node(_make_node, args)
+    except StartupRefused as exc:
+        rclpy.try_shutdown()
+        print(f'sim: invalid parameters: {exc}', file=sys.stderr, flush=True)
+        sys.exit(2)
 
 
 if __name__ == '__main__':

@@ -81,3 +81,96 @@ def test_step_times_ns_equal_step_ns_for_every_step(dt):
     count = 20001
     np.testing.assert_array_equal(flight.step_times_ns(count, dt),
                                   [flight.step_ns(k, dt) for k in range(count)])
+
+
+CONTROLLER = '01.0f.aa.01'   # opaque publisher identities, as the node passes them
+ROGUE = '01.0f.bb.02'
+
+
+def test_first_used_command_makes_its_source_the_commander():
+    fl = lockstep()
+    assert fl.command(1_000_000, HOVER, HOVER, ROGUE) == flight.IGNORED   # not used: no say
+    assert fl.commander is None
+    assert fl.command(0, HOVER, HOVER, CONTROLLER) == flight.STEPPED
+    assert fl.commander == CONTROLLER
+    assert fl.command(flight.step_ns(1), HOVER, HOVER, CONTROLLER) == flight.STEPPED
+    assert fl.k == 2 and fl.running and fl.foreign_commands == 0
+
+
+def test_command_from_a_second_source_ends_the_flight_and_is_not_integrated():
+    fl = lockstep()
+    for k in range(2):
+        assert fl.command(flight.step_ns(k), HOVER + 0.1, HOVER + 0.1, CONTROLLER) \
+            == flight.STEPPED
+    before = fl.state.copy()
+    assert fl.command(flight.step_ns(2), 1e30, 1e30, ROGUE) == flight.CONFLICT
+    assert fl.status == flight.COMMAND_CONFLICT and not fl.running
+    assert fl.k == 2 and fl.commands_used == 2
+    np.testing.assert_array_equal(fl.state, before)
+    # the commander's own command for that step comes too late: the flight is over
+    assert fl.command(flight.step_ns(2), HOVER, HOVER, CONTROLLER) == flight.IGNORED
+    s = fl.summary(0.01)
+    assert (s['status'], s['steps'], s['foreign_commands']) == ('command_conflict', 2, 1)
+    assert (s['commander'], s['foreign_source']) == (CONTROLLER, ROGUE)
+
+
+def test_foreign_command_with_any_stamp_or_value_is_a_conflict():
+    for stamp, u in ((flight.step_ns(7), HOVER), (flight.step_ns(1), math.nan)):
+        fl = lockstep()
+        fl.command(0, HOVER, HOVER, CONTROLLER)
+        assert fl.command(stamp, u, u, ROGUE) == flight.CONFLICT
+        assert fl.rejected_commands == 0 and fl.ignored_commands == 0
+        assert fl.foreign_commands == 1 and fl.k == 1
+
+
+def test_unattributed_command_ends_the_flight_even_before_a_commander():
+    fl = lockstep()
+    source = flight.Unattributed(2)
+    assert fl.command(0, -100.0, -100.0, source) == flight.CONFLICT
+    assert fl.k == 0 and np.all(fl.state == 0.0) and fl.commander is None
+    s = fl.summary(0.0)
+    assert s['foreign_source'] == 'unattributed (one of 2 matched publishers)'
+    assert s['commander'] == '' and s['foreign_commands'] == 1
+
+
+def test_malformed_message_counts_as_rejected_from_the_commander_and_conflicts_otherwise():
+    fl = lockstep()
+    fl.command(0, HOVER, HOVER, CONTROLLER)
+    assert fl.malformed(CONTROLLER) == flight.REJECTED
+    assert fl.rejected_commands == 1 and fl.running
+    assert fl.malformed(ROGUE) == flight.CONFLICT
+    assert fl.status == flight.COMMAND_CONFLICT and fl.foreign_commands == 1
+    assert fl.malformed(ROGUE) == flight.IGNORED and fl.foreign_commands == 1
+
+
+def test_realtime_held_command_makes_the_commander_and_a_foreign_one_is_never_held():
+    fl = flight.Flight(3, flight.FlightConfig(mode=flight.REALTIME, duration=0.003))
+    fl.start_tick(0.0)
+    assert fl.command(0, HOVER + 0.2, HOVER + 0.2, CONTROLLER) == flight.HELD
+    fl.tick(0.001)
+    assert fl.command(flight.step_ns(1), 0.0, 0.0, ROGUE) == flight.CONFLICT
+    assert fl.status == flight.COMMAND_CONFLICT and fl.k == 1
+    expected, _ = plant.step(plant.initial_state(), HOVER + 0.2, HOVER + 0.2)
+    np.testing.assert_array_equal(fl.state, expected)
+
+
+def test_source_none_keeps_the_single_publisher_behaviour():
+    fl = lockstep(duration=0.002)
+    assert fl.command(0, HOVER, HOVER) == flight.STEPPED
+    assert fl.command(flight.step_ns(1), HOVER, HOVER, CONTROLLER) == flight.STEPPED
+    assert fl.status == 'ok' and fl.commander == CONTROLLER and fl.foreign_commands == 0
+
+
+def test_parameter_changes_are_refused_naming_the_running_flight():
+    fl = flight.Flight(4, flight.FlightConfig(duration=0.01))
+    fl.command(0, HOVER, HOVER)
+    reason = flight.parameter_change_refusal(fl, ['mass', 'dt'])
+    assert reason == ('flight 4 is running (step 1 of 10): dt, mass can change only between '
+                      'flights; stop the flight or wait for its flight_end')
+
+
+def test_parameter_changes_are_allowed_between_flights():
+    fl = lockstep()
+    assert flight.parameter_change_refusal(None, ['dt']) is None
+    fl.end('stopped')
+    assert flight.parameter_change_refusal(fl, ['dt', 'flight_duration']) is None
