@@ -6,12 +6,14 @@ a rogue one (each a real DDS publisher with its own GID). Every wait is for a po
 signal: a state, a flight_end marker, a match count, a service answer.
 """
 import subprocess
+import time
 
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 from quad_sim.flight_client import FlightClient
 from quad_sim.graph_launch import executable
+from quad_sim.sim_node import ERROR_LOG_PERIOD
 from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.parameter import Parameter
@@ -24,7 +26,7 @@ HOVER = 0.5 * plant.MASS * plant.GRAVITY
 ROGUE_THRUST = 1e30
 T = np.arange(1001) * plant.DT
 RAMP = 5.0 * T
-UNATTRIBUTED_OF_TWO = 'unattributed (one of 2 matched publishers)'
+UNATTRIBUTED_OF_TWO = 'unattributed (one of 2 publishers on the thrust topic)'
 
 
 @pytest.fixture
@@ -129,8 +131,9 @@ def test_command_from_another_publisher_mid_flight_ends_it_and_is_not_integrated
     assert (int(end['steps']), int(end['commands_used'])) == (5, 5)
     assert int(end['foreign_commands']) == 1
     assert end['commander'] == commander_gid
-    expected_source = gid_of(client, 'rogue') if replace_commander else UNATTRIBUTED_OF_TWO
-    assert end['foreign_source'] == expected_source
+    # replaced or joined: the rogue and the commander both had the thrust topic since the
+    # last command, and without a publisher id per message either may have sent this one
+    assert end['foreign_source'] == UNATTRIBUTED_OF_TWO
     # states t_0..t_5, exactly the plant under the commander's thrust: no rogue step
     stamps, states = recorded_states(client)
     assert stamps == [interface.step_ns(k) for k in range(6)]
@@ -193,11 +196,14 @@ def test_malformed_thrust_stream_is_logged_throttled_and_the_flight_goes_on(grap
     wrong_count = interface.thrust_to_joint_state(HOVER, HOVER, 0)
     wrong_count.effort = [HOVER, HOVER, HOVER]
     nan = interface.thrust_to_joint_state(float('nan'), HOVER, 0)
+    sent = time.monotonic()
     for msg in [wrong_names] * 300 + [wrong_count] * 300 + [nan] * 300:
         pub.publish(msg)
     pub.publish(interface.thrust_to_joint_state(HOVER + 0.1, HOVER + 0.1, 0))
     # the same publisher's messages arrive in order: state t_1 means all 900 were handled
     wait_state(client, 1)
+    # the sim logged them all within this window: kind by kind, lines ERROR_LOG_PERIOD apart
+    window = time.monotonic() - sent
     stamps, states = recorded_states(client)
     assert stamps == [0, 1_000_000]
     np.testing.assert_array_equal(states, stepped(HOVER + 0.1, 1))
@@ -208,11 +214,11 @@ def test_malformed_thrust_stream_is_logged_throttled_and_the_flight_goes_on(grap
     log = graph.log('sim')
     malformed = [line for line in log.splitlines() if 'malformed thrust command' in line]
     non_finite = [line for line in log.splitlines() if 'non-finite values rejected' in line]
-    # one line per kind per 2 s at most: a handful, not one per message
-    assert 1 <= len(malformed) <= 5 and 1 <= len(non_finite) <= 5, (malformed, non_finite)
-    suppressed = [int(line.split('[')[-1].split()[0]) for line in malformed + non_finite
-                  if 'suppressed' in line]
-    assert len(malformed) + len(non_finite) + sum(suppressed) <= 900
+    most = 1 + int(window / ERROR_LOG_PERIOD)
+    for lines, sent_of_kind in ((malformed, 600), (non_finite, 300)):
+        assert 1 <= len(lines) <= most, (window, lines)
+        held_back = [int(line.split('[')[-1].split()[0]) for line in lines[1:]]
+        assert len(lines) + sum(held_back) <= sent_of_kind
     graph.check_alive()
 
 

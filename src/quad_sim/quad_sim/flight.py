@@ -12,10 +12,11 @@ received (hover thrust before the first one) and counts steps that had no fresh 
 Command authority (both modes): a flight is commanded by one publisher only, the first whose
 command it uses (its *commander*). The node passes each command's ``source``, an opaque
 identity of the publisher that sent it, or :class:`Unattributed` when it cannot tell which
-publisher that was. A command from any other source while the flight runs ends the flight
-with status ``command_conflict``; nothing from it is integrated.
+publisher that was (:class:`CommandSources` decides that from the subscription's matched
+counts). A command from any other source while the flight runs ends the flight with status
+``command_conflict``; nothing from it is integrated.
 """
-from collections.abc import Hashable
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, field
 import math
 
@@ -62,7 +63,54 @@ class Unattributed:
     publishers: int
 
     def __str__(self) -> str:
-        return f'unattributed (one of {self.publishers} matched publishers)'
+        return f'unattributed (one of {self.publishers} publishers on the thrust topic)'
+
+
+class CommandSources:
+    """Which publisher sent a thrust message, from what the subscription matched; no rclpy.
+
+    Used where the middleware hands over no publisher id with a message (rclpy 7.1.6): at
+    each message the node reports how many publishers are matched now (``count``) and how
+    many were ever matched (``total``, cumulative). Any publisher matched at the previous
+    message or matched since may have sent this one (a message can still be queued after
+    its publisher left). Exactly one such publisher: the message is its, named by its GID
+    from the graph (``lookup``, asked only when that publisher is new). More: the message
+    is :class:`Unattributed`.
+    """
+
+    def __init__(self) -> None:
+        self._count = 0
+        self._total = 0
+        self._known_total: int | None = None
+        self._known: Hashable | None = None
+
+    def restart(self, count: int, total: int | None) -> None:
+        """Start a new window (a flight starts): earlier publishers' messages are handled."""
+        self._count = count
+        self._total = 0 if total is None else total
+
+    def attribute(self, count: int, total: int | None,
+                  lookup: Callable[[], Sequence[Hashable]]) -> Hashable:
+        """Source of the message being handled; ``lookup()`` lists the publishers' GIDs.
+
+        ``total`` None means the middleware cannot count matches: then only ``count``
+        is known and the graph is asked every time there is one publisher.
+        """
+        if total is None:
+            candidates, new = count, True
+        else:
+            candidates = max(count, self._count + total - self._total)
+            new = total != self._known_total
+        self._count = count
+        self._total = self._total if total is None else total
+        if candidates != 1:
+            return Unattributed(candidates)
+        if new or self._known is None:
+            gids = list(lookup()) if count == 1 else []
+            # the graph may not list a just-matched publisher yet: name it by its match
+            self._known = gids[0] if len(gids) == 1 else f'matched publisher {total}'
+            self._known_total = total
+        return self._known
 
 
 def parameter_change_refusal(flight: 'Flight | None', names: list[str]) -> str | None:

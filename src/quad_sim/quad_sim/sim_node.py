@@ -54,8 +54,10 @@ class MatchedTotal:
     stamps and sequence numbers only; EventsExecutor also fails on two-argument callbacks),
     and a matched-event callback can run after the first message of the publisher it
     announces. The subscription's matched status, taken synchronously here through rclpy's
-    own event handle, is current when a message is handled: its total count changes whenever
-    a publisher was matched since the last look, even if one left in between.
+    own event handle (rclpy has no public synchronous getter), is current when a message is
+    handled: its total count grows whenever a publisher was matched since the last look,
+    even if one left in between. :class:`quad_sim.flight.CommandSources` turns it into a
+    message's source.
     """
 
     def __init__(self, subscription: Subscription) -> None:
@@ -133,8 +135,7 @@ class SimNode(Node):
         self._thrust_sub = self.create_subscription(JointState, interface.THRUST_TOPIC,
                                                     self._on_thrust, interface.STREAM_QOS)
         self._matched_total = MatchedTotal(self._thrust_sub)
-        self._source_key: tuple | None = None
-        self._source: object = None
+        self._sources = flight_core.CommandSources()
         self._throttle = log_throttle.LogThrottle(ERROR_LOG_PERIOD)
         self.create_service(Trigger, interface.START_FLIGHT_SERVICE, self._on_start)
         self.create_service(Trigger, interface.STOP_FLIGHT_SERVICE, self._on_stop)
@@ -196,6 +197,7 @@ class SimNode(Node):
         config = self._config
         fl = flight_core.Flight(self._flight_count, config)
         self._flight = fl
+        self._sources.restart(*self._matched())
         self._events_pub.publish(interface.status_message(interface.FLIGHT_START, {
             'flight_id': fl.flight_id, 'mode': config.mode, 'steps': fl.steps,
             'dt': float(config.dt), 'duration': float(config.duration),
@@ -246,28 +248,14 @@ class SimNode(Node):
         self._events_pub.publish(interface.status_message(
             interface.FLIGHT_END, values, message=fl.status, level=level))
 
-    def _command_source(self) -> object:
-        """Who sent the thrust message being handled: a publisher GID or Unattributed.
+    def _matched(self) -> tuple[int, int | None]:
+        """Thrust publishers matched now and ever (a few us: read at every message)."""
+        return self._thrust_sub.get_publisher_count(), self._matched_total.read()
 
-        Cheap per message (matched count and total, a few us); the graph (~80 us) is asked
-        for the GIDs only when the set of matched publishers changed.
-        """
-        count = self._thrust_sub.get_publisher_count()
-        total = self._matched_total.read()
-        key = (count, total)
-        if total is None or key != self._source_key:
-            gids = [gid_text(info.endpoint_gid)
-                    for info in self.get_publishers_info_by_topic(interface.THRUST_TOPIC)]
-            if count == 1 and len(gids) == 1:
-                self._source = gids[0]
-            elif count == 1 and total is not None:
-                # the graph has not caught up with the match yet: the one matched publisher
-                # is still told apart from any other by when it was matched
-                self._source = f'matched publisher {total}'
-            else:
-                self._source = flight_core.Unattributed(count)
-            self._source_key = key
-        return self._source
+    def _thrust_publisher_gids(self) -> list[str]:
+        """GIDs of the thrust topic's publishers from the graph (~80 us: on changes only)."""
+        return [gid_text(info.endpoint_gid)
+                for info in self.get_publishers_info_by_topic(interface.THRUST_TOPIC)]
 
     def _log_throttled(self, kind: str, text: str) -> None:
         suppressed = self._throttle.admit(kind, time.monotonic())
@@ -278,7 +266,8 @@ class SimNode(Node):
         fl = self._flight
         if fl is None:
             return
-        source = self._command_source() if fl.running else None
+        source = (self._sources.attribute(*self._matched(), self._thrust_publisher_gids)
+                  if fl.running else None)
         try:
             u1, u2 = interface.joint_state_to_thrust(msg)
         except ValueError as exc:

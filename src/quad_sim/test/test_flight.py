@@ -129,7 +129,7 @@ def test_unattributed_command_ends_the_flight_even_before_a_commander():
     assert fl.command(0, -100.0, -100.0, source) == flight.CONFLICT
     assert fl.k == 0 and np.all(fl.state == 0.0) and fl.commander is None
     s = fl.summary(0.0)
-    assert s['foreign_source'] == 'unattributed (one of 2 matched publishers)'
+    assert s['foreign_source'] == 'unattributed (one of 2 publishers on the thrust topic)'
     assert s['commander'] == '' and s['foreign_commands'] == 1
 
 
@@ -174,3 +174,81 @@ def test_parameter_changes_are_allowed_between_flights():
     assert flight.parameter_change_refusal(None, ['dt']) is None
     fl.end('stopped')
     assert flight.parameter_change_refusal(fl, ['dt', 'flight_duration']) is None
+
+
+class Graph:
+    """Stand-in for the graph lookup of CommandSources: the GIDs, and how often it was asked."""
+
+    def __init__(self, *gids):
+        self.gids = list(gids)
+        self.calls = 0
+
+    def __call__(self):
+        self.calls += 1
+        return self.gids
+
+
+def test_sole_publisher_is_named_by_its_gid_and_the_graph_asked_once():
+    sources, graph = flight.CommandSources(), Graph(CONTROLLER)
+    sources.restart(1, 1)
+    assert [sources.attribute(1, 1, graph) for _ in range(3)] == [CONTROLLER] * 3
+    assert graph.calls == 1
+
+
+def test_two_matched_publishers_make_a_message_unattributed():
+    sources, graph = flight.CommandSources(), Graph(CONTROLLER, ROGUE)
+    sources.restart(1, 1)
+    assert sources.attribute(2, 2, graph) == flight.Unattributed(2)
+    assert graph.calls == 0
+
+
+def test_publisher_that_came_and_went_between_two_messages_makes_the_next_unattributed():
+    sources, graph = flight.CommandSources(), Graph(CONTROLLER)
+    sources.restart(1, 1)
+    assert sources.attribute(1, 1, graph) == CONTROLLER
+    # matched and left again before the next message: its message may be queued
+    assert sources.attribute(1, 2, graph) == flight.Unattributed(2)
+
+
+def test_commander_replaced_between_two_messages_is_unattributed():
+    sources = flight.CommandSources()
+    sources.restart(1, 1)
+    assert sources.attribute(1, 1, Graph(CONTROLLER)) == CONTROLLER
+    assert sources.attribute(1, 2, Graph(ROGUE)) == flight.Unattributed(2)
+
+
+def test_message_queued_after_its_publisher_left_is_still_its():
+    sources, graph = flight.CommandSources(), Graph(CONTROLLER)
+    sources.restart(1, 1)
+    assert sources.attribute(1, 1, graph) == CONTROLLER
+    assert sources.attribute(0, 1, Graph()) == CONTROLLER
+
+
+def test_newcomer_after_the_last_message_of_the_old_publisher_is_named_by_its_gid():
+    sources = flight.CommandSources()
+    sources.restart(1, 1)
+    assert sources.attribute(1, 1, Graph(CONTROLLER)) == CONTROLLER
+    assert sources.attribute(0, 1, Graph()) == CONTROLLER      # its last, after it left
+    assert sources.attribute(1, 2, Graph(ROGUE)) == ROGUE
+
+
+def test_restart_at_flight_start_forgets_the_publishers_that_left_before():
+    sources = flight.CommandSources()
+    sources.restart(1, 1)
+    assert sources.attribute(1, 1, Graph(CONTROLLER)) == CONTROLLER
+    sources.restart(1, 3)        # the controller was restarted twice between flights
+    assert sources.attribute(1, 3, Graph(ROGUE)) == ROGUE
+
+
+def test_publisher_not_yet_in_the_graph_is_named_by_its_match():
+    sources = flight.CommandSources()
+    sources.restart(0, 0)
+    assert sources.attribute(1, 1, Graph()) == 'matched publisher 1'
+
+
+def test_without_a_match_total_the_graph_is_asked_every_time():
+    sources, graph = flight.CommandSources(), Graph(CONTROLLER)
+    sources.restart(1, None)
+    assert [sources.attribute(1, None, graph) for _ in range(2)] == [CONTROLLER] * 2
+    assert graph.calls == 2
+    assert sources.attribute(2, None, graph) == flight.Unattributed(2)
