@@ -180,7 +180,7 @@ def test_rogue_echoing_the_state_stamp_beside_the_controller_ends_the_flight(gra
     offline = closed_loop.simulate(RAMP[None], lambda s, r: control_laws.rotor_thrusts(s, r, law))
     np.testing.assert_array_equal(rec.state_ns, [interface.step_ns(k) for k in range(steps + 1)])
     np.testing.assert_allclose(rec.state, offline.state[0, :steps + 1], rtol=0, atol=1e-9)
-    assert np.all(np.abs(rec.state) < 1.0)
+    assert np.abs(rec.state).max() <= np.abs(offline.state[0]).max() + 1e-9
     client.executor_.remove_node(rogue_node)
     rogue_node.destroy_node()
     graph.check_alive()

@@ -38,9 +38,6 @@ CONFLICT = 'conflict'    # from a publisher other than the flight's commander: f
 #: Status of a flight ended by a command from a second publisher.
 COMMAND_CONFLICT = 'command_conflict'
 
-#: Parameters that may change while a flight runs (none: each flight keeps its start values).
-LIVE_PARAMETERS: frozenset[str] = frozenset()
-
 
 def step_ns(k: int, dt: float = plant.DT) -> int:
     """Simulation time of step k in integer nanoseconds (k*dt, rounded to the ns)."""
@@ -54,7 +51,7 @@ def step_times_ns(count: int, dt: float = plant.DT) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Unattributed:
-    """Source of a command whose publisher cannot be told: ``publishers`` were matched.
+    """Source of a command whose publisher cannot be told: any of ``publishers`` may have.
 
     Never a flight's commander: while a flight runs, such a command ends it as a conflict
     (with two publishers on the thrust topic either one may have sent it).
@@ -116,17 +113,15 @@ class CommandSources:
 def parameter_change_refusal(flight: 'Flight | None', names: list[str]) -> str | None:
     """Reason to refuse setting parameters ``names`` now, or None when they may be set.
 
-    Every flight keeps the configuration it started with (dt, duration, plant parameters of
-    Eqs. 7-9, mode): changes apply only between flights, so one flight is one plant.
+    Every flight keeps the configuration it started with (mode, dt, duration, the plant
+    parameters of Eqs. 7-9, the command timeout): every change applies only between flights,
+    so one flight is one plant and one set of rules.
     """
-    if flight is None or not flight.running:
-        return None
-    held = sorted(set(names) - LIVE_PARAMETERS)
-    if not held:
+    if flight is None or not flight.running or not names:
         return None
     return (f'flight {flight.flight_id} is running (step {flight.k} of {flight.steps}): '
-            f'{", ".join(held)} can change only between flights; stop the flight or wait '
-            'for its flight_end')
+            f'{", ".join(sorted(names))} can change only between flights; stop the flight '
+            'or wait for its flight_end')
 
 
 @dataclass

@@ -252,3 +252,8 @@ def test_without_a_match_total_the_graph_is_asked_every_time():
     assert [sources.attribute(1, None, graph) for _ in range(2)] == [CONTROLLER] * 2
     assert graph.calls == 2
     assert sources.attribute(2, None, graph) == flight.Unattributed(2)
+
+
+def test_setting_no_parameter_is_never_refused():
+    fl = lockstep()
+    assert fl.running and flight.parameter_change_refusal(fl, []) is None
