@@ -26,7 +26,12 @@ HOVER = 0.5 * plant.MASS * plant.GRAVITY
 ROGUE_THRUST = 1e30
 T = np.arange(1001) * plant.DT
 RAMP = 5.0 * T
-UNATTRIBUTED_OF_TWO = 'unattributed (one of 2 publishers on the thrust topic)'
+
+
+def unattributed(*gids: str) -> str:
+    """How the sim names a command that any of the publishers ``gids`` may have sent."""
+    return (f'unattributed (one of {len(gids)} publishers on the thrust topic: '
+            f'{", ".join(sorted(gids))})')
 
 
 @pytest.fixture
@@ -133,7 +138,7 @@ def test_command_from_another_publisher_mid_flight_ends_it_and_is_not_integrated
     assert end['commander'] == commander_gid
     # replaced or joined: the rogue and the commander both had the thrust topic since the
     # last command, and without a publisher id per message either may have sent this one
-    assert end['foreign_source'] == UNATTRIBUTED_OF_TWO
+    assert end['foreign_source'] == unattributed(commander_gid, gid_of(client, 'rogue'))
     # states t_0..t_5, exactly the plant under the commander's thrust: no rogue step
     stamps, states = recorded_states(client)
     assert stamps == [interface.step_ns(k) for k in range(6)]
@@ -164,12 +169,13 @@ def test_rogue_echoing_the_state_stamp_beside_the_controller_ends_the_flight(gra
     client.spin_until(lambda: client.count_subscribers(interface.STATE_TOPIC) >= 3, 10.0,
                       'the rogue to subscribe the state')
     controller_gid = gid_of(client, 'controller')
+    rogue_gid = gid_of(client, 'rogue')
 
     rec = client.fly(timeout=60.0)
     end = rec.end
     assert end['status'] == 'command_conflict', end
     assert int(end['foreign_commands']) == 1
-    assert end['foreign_source'] == UNATTRIBUTED_OF_TWO
+    assert end['foreign_source'] == unattributed(controller_gid, rogue_gid)
     steps = int(end['steps'])
     # with the rogue matched, any command is unattributable: the first one after its match
     # ends the flight (the controller's command for t_0 may reach the sim before that)

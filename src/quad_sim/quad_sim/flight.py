@@ -58,56 +58,61 @@ class Unattributed:
     """
 
     publishers: int
+    listed: tuple[str, ...] = ()   # the GIDs among them, as the graph listed them
 
     def __str__(self) -> str:
-        return f'unattributed (one of {self.publishers} publishers on the thrust topic)'
+        if not self.publishers:
+            return 'unattributed (its publisher left the thrust topic before the flight)'
+        text = f'unattributed (one of {self.publishers} publishers on the thrust topic'
+        return text + (f': {", ".join(self.listed)})' if self.listed else ')')
 
 
 class CommandSources:
     """Which publisher sent a thrust message, from what the subscription matched; no rclpy.
 
-    Used where the middleware hands over no publisher id with a message (rclpy 7.1.6): at
+    Used where the middleware hands over no publisher id with a message (rclpy 7.1.6). At
     each message the node reports how many publishers are matched now (``count``) and how
-    many were ever matched (``total``, cumulative). Any publisher matched at the previous
-    message or matched since may have sent this one (a message can still be queued after
-    its publisher left). Exactly one such publisher: the message is its, named by its GID
-    from the graph (``lookup``, asked only when that publisher is new). More: the message
-    is :class:`Unattributed`.
+    many matches the subscription ever had (``total``, cumulative; the same publisher
+    matched again counts again). When ``total`` moved since the last look, the graph is
+    asked for the publishers' GIDs (``lookup``, ~80 us, so only then): every publisher seen
+    at a look in this flight, and any matched one the graph does not list yet, may have sent
+    the message. Exactly one: the message is its, named by its GID. More: the message is
+    :class:`Unattributed`. A publisher that comes, sends and leaves between two looks is not
+    seen (that needs a publisher id per message).
     """
 
     def __init__(self) -> None:
-        self._count = 0
-        self._total = 0
-        self._known_total: int | None = None
-        self._known: Hashable | None = None
+        self._total: int | None = None
+        self._senders: frozenset[Hashable] = frozenset()
+        self._unlisted = 0
 
-    def restart(self, count: int, total: int | None) -> None:
-        """Start a new window (a flight starts): earlier publishers' messages are handled."""
-        self._count = count
-        self._total = 0 if total is None else total
+    def _look(self, count: int, total: int | None,
+              lookup: Callable[[], Sequence[Hashable]], keep: bool) -> None:
+        listed = frozenset(lookup())
+        self._senders = self._senders | listed if keep else listed
+        self._unlisted = max(0, count - len(listed))   # matched, not in the graph yet
+        self._total = total
+
+    def restart(self, count: int, total: int | None,
+                lookup: Callable[[], Sequence[Hashable]]) -> None:
+        """A flight starts: look afresh (publishers that left before it are forgotten)."""
+        self._look(count, total, lookup, keep=False)
 
     def attribute(self, count: int, total: int | None,
                   lookup: Callable[[], Sequence[Hashable]]) -> Hashable:
         """Source of the message being handled; ``lookup()`` lists the publishers' GIDs.
 
-        ``total`` None means the middleware cannot count matches: then only ``count``
-        is known and the graph is asked every time there is one publisher.
+        ``total`` None (the middleware cannot count matches) looks at the graph every time.
         """
-        if total is None:
-            candidates, new = count, True
-        else:
-            candidates = max(count, self._count + total - self._total)
-            new = total != self._known_total
-        self._count = count
-        self._total = self._total if total is None else total
+        if total is None or total != self._total:
+            self._look(count, total, lookup, keep=True)
+        candidates = len(self._senders) + self._unlisted
         if candidates != 1:
-            return Unattributed(candidates)
-        if new or self._known is None:
-            gids = list(lookup()) if count == 1 else []
-            # the graph may not list a just-matched publisher yet: name it by its match
-            self._known = gids[0] if len(gids) == 1 else f'matched publisher {total}'
-            self._known_total = total
-        return self._known
+            return Unattributed(candidates, tuple(sorted(map(str, self._senders))))
+        if self._senders:
+            return next(iter(self._senders))
+        # the graph has not listed the one matched publisher yet: name it by its match
+        return f'matched publisher {self._total}'
 
 
 def parameter_change_refusal(flight: 'Flight | None', names: list[str]) -> str | None:

@@ -56,7 +56,7 @@ class MatchedTotal:
     announces. The subscription's matched status, taken synchronously here through rclpy's
     own event handle (rclpy has no public synchronous getter), is current when a message is
     handled: its total count grows whenever a publisher was matched since the last look,
-    even if one left in between. :class:`quad_sim.flight.CommandSources` turns it into a
+    even if it left in between. :class:`quad_sim.flight.CommandSources` turns it into a
     message's source.
     """
 
@@ -197,7 +197,7 @@ class SimNode(Node):
         config = self._config
         fl = flight_core.Flight(self._flight_count, config)
         self._flight = fl
-        self._sources.restart(*self._matched())
+        self._sources.restart(*self._matched(), self._thrust_publisher_gids)
         self._events_pub.publish(interface.status_message(interface.FLIGHT_START, {
             'flight_id': fl.flight_id, 'mode': config.mode, 'steps': fl.steps,
             'dt': float(config.dt), 'duration': float(config.duration),
@@ -253,7 +253,7 @@ class SimNode(Node):
         return self._thrust_sub.get_publisher_count(), self._matched_total.read()
 
     def _thrust_publisher_gids(self) -> list[str]:
-        """GIDs of the thrust topic's publishers from the graph (~80 us: on changes only)."""
+        """GIDs of the thrust topic's publishers, from the graph (~80 us: on changes only)."""
         return [gid_text(info.endpoint_gid)
                 for info in self.get_publishers_info_by_topic(interface.THRUST_TOPIC)]
 

@@ -188,70 +188,86 @@ class Graph:
         return self.gids
 
 
-def test_sole_publisher_is_named_by_its_gid_and_the_graph_asked_once():
+def test_sole_publisher_is_named_by_its_gid_and_the_graph_asked_at_start_only():
     sources, graph = flight.CommandSources(), Graph(CONTROLLER)
-    sources.restart(1, 1)
+    sources.restart(1, 1, graph)
     assert [sources.attribute(1, 1, graph) for _ in range(3)] == [CONTROLLER] * 3
     assert graph.calls == 1
 
 
 def test_two_matched_publishers_make_a_message_unattributed():
-    sources, graph = flight.CommandSources(), Graph(CONTROLLER, ROGUE)
-    sources.restart(1, 1)
-    assert sources.attribute(2, 2, graph) == flight.Unattributed(2)
-    assert graph.calls == 0
-
-
-def test_publisher_that_came_and_went_between_two_messages_makes_the_next_unattributed():
     sources, graph = flight.CommandSources(), Graph(CONTROLLER)
-    sources.restart(1, 1)
-    assert sources.attribute(1, 1, graph) == CONTROLLER
-    # matched and left again before the next message: its message may be queued
-    assert sources.attribute(1, 2, graph) == flight.Unattributed(2)
+    sources.restart(1, 1, graph)
+    graph.gids.append(ROGUE)
+    source = sources.attribute(2, 2, graph)
+    assert source == flight.Unattributed(2, (CONTROLLER, ROGUE))
+    assert str(source) == ('unattributed (one of 2 publishers on the thrust topic: '
+                           '01.0f.aa.01, 01.0f.bb.02)')
+    assert graph.calls == 2
+
+
+def test_same_publisher_matched_again_is_still_the_one_source():
+    # discovery can unmatch and match one writer again: the total moves, the GID does not
+    sources, graph = flight.CommandSources(), Graph(CONTROLLER)
+    sources.restart(0, 0, Graph())
+    assert sources.attribute(1, 3, graph) == CONTROLLER
+    assert sources.attribute(1, 4, graph) == CONTROLLER
 
 
 def test_commander_replaced_between_two_messages_is_unattributed():
     sources = flight.CommandSources()
-    sources.restart(1, 1)
+    sources.restart(1, 1, Graph(CONTROLLER))
     assert sources.attribute(1, 1, Graph(CONTROLLER)) == CONTROLLER
-    assert sources.attribute(1, 2, Graph(ROGUE)) == flight.Unattributed(2)
+    # the old one may still have a message queued: either may have sent this one
+    assert sources.attribute(1, 2, Graph(ROGUE)) == flight.Unattributed(2, (CONTROLLER, ROGUE))
+
+
+def test_publisher_seen_once_in_the_flight_keeps_messages_unattributed():
+    sources = flight.CommandSources()
+    sources.restart(1, 1, Graph(CONTROLLER))
+    both = flight.Unattributed(2, (CONTROLLER, ROGUE))
+    assert sources.attribute(2, 2, Graph(CONTROLLER, ROGUE)) == both
+    assert sources.attribute(1, 3, Graph(CONTROLLER)) == both
 
 
 def test_message_queued_after_its_publisher_left_is_still_its():
-    sources, graph = flight.CommandSources(), Graph(CONTROLLER)
-    sources.restart(1, 1)
-    assert sources.attribute(1, 1, graph) == CONTROLLER
-    assert sources.attribute(0, 1, Graph()) == CONTROLLER
-
-
-def test_newcomer_after_the_last_message_of_the_old_publisher_is_named_by_its_gid():
     sources = flight.CommandSources()
-    sources.restart(1, 1)
-    assert sources.attribute(1, 1, Graph(CONTROLLER)) == CONTROLLER
-    assert sources.attribute(0, 1, Graph()) == CONTROLLER      # its last, after it left
-    assert sources.attribute(1, 2, Graph(ROGUE)) == ROGUE
+    sources.restart(1, 1, Graph(CONTROLLER))
+    assert sources.attribute(0, 1, Graph()) == CONTROLLER
 
 
 def test_restart_at_flight_start_forgets_the_publishers_that_left_before():
     sources = flight.CommandSources()
-    sources.restart(1, 1)
-    assert sources.attribute(1, 1, Graph(CONTROLLER)) == CONTROLLER
-    sources.restart(1, 3)        # the controller was restarted twice between flights
-    assert sources.attribute(1, 3, Graph(ROGUE)) == ROGUE
+    sources.restart(2, 2, Graph(CONTROLLER, ROGUE))
+    sources.restart(1, 3, Graph(CONTROLLER))       # the rogue left between flights
+    assert sources.attribute(1, 3, Graph(CONTROLLER)) == CONTROLLER
 
 
 def test_publisher_not_yet_in_the_graph_is_named_by_its_match():
     sources = flight.CommandSources()
-    sources.restart(0, 0)
+    sources.restart(0, 0, Graph())
     assert sources.attribute(1, 1, Graph()) == 'matched publisher 1'
+
+
+def test_matched_publisher_beside_a_listed_one_makes_two():
+    sources = flight.CommandSources()
+    sources.restart(1, 1, Graph(CONTROLLER))
+    assert sources.attribute(2, 2, Graph(CONTROLLER)) == flight.Unattributed(2, (CONTROLLER,))
+
+
+def test_message_of_a_publisher_gone_before_the_flight_is_unattributed():
+    sources = flight.CommandSources()
+    sources.restart(0, 1, Graph())
+    source = sources.attribute(0, 1, Graph())
+    assert source == flight.Unattributed(0)
+    assert str(source) == 'unattributed (its publisher left the thrust topic before the flight)'
 
 
 def test_without_a_match_total_the_graph_is_asked_every_time():
     sources, graph = flight.CommandSources(), Graph(CONTROLLER)
-    sources.restart(1, None)
+    sources.restart(1, None, graph)
     assert [sources.attribute(1, None, graph) for _ in range(2)] == [CONTROLLER] * 2
-    assert graph.calls == 2
-    assert sources.attribute(2, None, graph) == flight.Unattributed(2)
+    assert graph.calls == 3
 
 
 def test_setting_no_parameter_is_never_refused():
