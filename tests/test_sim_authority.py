@@ -43,20 +43,58 @@ def client(ros_domain):
     rclpy.try_shutdown()
 
 
+class Endpoints:
+    """The thrust publishers (and the rogue node) a test makes, destroyed explicitly after it.
+
+    In this rclpy build a destroyed node leaves its publishers on the graph (until garbage
+    collection); a later test or study that gets the same domain id would see them as a
+    second publisher on the thrust topic and its flights would end as command_conflict.
+    """
+
+    def __init__(self, client: FlightClient) -> None:
+        self.client = client
+        self.nodes = []
+        self.publishers = []
+
+    def node(self, name: str):
+        node = rclpy.create_node(name)
+        self.client.executor_.add_node(node)
+        self.nodes.append(node)
+        return node
+
+    def thrust(self, node, matched: bool = True):
+        """A thrust publisher on ``node`` (with ``matched``: once the sim and recorder have it)."""
+        pub = node.create_publisher(JointState, interface.THRUST_TOPIC, interface.STREAM_QOS)
+        self.publishers.append((node, pub))
+        if matched:
+            self.client.spin_until(lambda: pub.get_subscription_count() >= 2, 10.0,
+                                   f'the sim to subscribe the thrust publisher of '
+                                   f'{node.get_name()}')
+        return pub
+
+    def destroy(self) -> None:
+        for node, pub in self.publishers:
+            node.destroy_publisher(pub)
+        for node in self.nodes:
+            self.client.executor_.remove_node(node)
+            node.destroy_node()
+
+
+@pytest.fixture
+def endpoints(client):
+    made = Endpoints(client)
+    yield made
+    made.destroy()
+
+
 def gid_of(client: FlightClient, node_name: str) -> str:
     """The thrust publisher GID of node ``node_name`` as the sim names it (dotted hex)."""
-    infos = [i for i in client.get_publishers_info_by_topic(interface.THRUST_TOPIC)
-             if i.node_name == node_name]
-    assert len(infos) == 1, infos
-    return '.'.join(format(b, '02x') for b in infos[0].endpoint_gid)
-
-
-def thrust_publisher(node, client: FlightClient):
-    """A thrust publisher on ``node``, returned once the sim and the recorder matched it."""
-    pub = node.create_publisher(JointState, interface.THRUST_TOPIC, interface.STREAM_QOS)
-    client.spin_until(lambda: pub.get_subscription_count() >= 2, 10.0,
-                      f'the sim to subscribe the thrust publisher of {node.get_name()}')
-    return pub
+    def listed():
+        return [i for i in client.get_publishers_info_by_topic(interface.THRUST_TOPIC)
+                if i.node_name == node_name]
+    client.spin_until(lambda: len(listed()) == 1, 10.0,
+                      f'the graph to list the thrust publisher of {node_name}')
+    return '.'.join(format(b, '02x') for b in listed()[0].endpoint_gid)
 
 
 def sim_only(graph, client: FlightClient) -> None:
@@ -115,19 +153,19 @@ def recorded_states(client: FlightClient) -> tuple[list[int], np.ndarray]:
 @pytest.mark.parametrize('replace_commander', [False, True],
                          ids=['second_publisher', 'commander_replaced'])
 def test_command_from_another_publisher_mid_flight_ends_it_and_is_not_integrated(
-        graph, client, replace_commander):
+        graph, client, endpoints, replace_commander):
     sim_only(graph, client)
-    commander = thrust_publisher(client, client)
+    commander = endpoints.thrust(client)
     commander_gid = gid_of(client, client.get_name())
     flight_id = fly_steps(client, commander, 5, HOVER + 0.1)
-    rogue_node = rclpy.create_node('rogue')
-    client.executor_.add_node(rogue_node)
+    rogue_node = endpoints.node('rogue')
     if replace_commander:
         # the commander leaves and a new publisher answers in its place
         client.destroy_publisher(commander)
         client.spin_until(lambda: client.count_publishers(interface.THRUST_TOPIC) == 0, 10.0,
                           'the commander to leave the graph')
-    rogue = thrust_publisher(rogue_node, client)
+    rogue = endpoints.thrust(rogue_node)
+    rogue_gid = gid_of(client, 'rogue')
     rogue.publish(interface.thrust_to_joint_state(ROGUE_THRUST, ROGUE_THRUST,
                                                   interface.step_ns(5)))
     end = flight_end(client, flight_id)
@@ -138,26 +176,24 @@ def test_command_from_another_publisher_mid_flight_ends_it_and_is_not_integrated
     assert end['commander'] == commander_gid
     # replaced or joined: the rogue and the commander both had the thrust topic since the
     # last command, and without a publisher id per message either may have sent this one
-    assert end['foreign_source'] == unattributed(commander_gid, gid_of(client, 'rogue'))
+    assert end['foreign_source'] == unattributed(commander_gid, rogue_gid)
     # states t_0..t_5, exactly the plant under the commander's thrust: no rogue step
     stamps, states = recorded_states(client)
     assert stamps == [interface.step_ns(k) for k in range(6)]
     np.testing.assert_array_equal(states, stepped(HOVER + 0.1, 5))
     assert 'command_conflict after 5 steps' in graph.log('sim')
-    client.executor_.remove_node(rogue_node)
-    rogue_node.destroy_node()
     graph.check_alive()
 
 
-def test_rogue_echoing_the_state_stamp_beside_the_controller_ends_the_flight(graph, client):
+def test_rogue_echoing_the_state_stamp_beside_the_controller_ends_the_flight(graph, client,
+                                                                           endpoints):
     graph.start('sim', 'quad_sim', 'sim')
     graph.start('controller', 'altitude_lqr', 'controller')
     client.wait_for_graph()
     digest = client.publish_reference(T, RAMP)
     client.wait_controller(digest)
-    rogue_node = rclpy.create_node('rogue')
-    client.executor_.add_node(rogue_node)
-    rogue = rogue_node.create_publisher(JointState, interface.THRUST_TOPIC, interface.STREAM_QOS)
+    rogue_node = endpoints.node('rogue')
+    rogue = endpoints.thrust(rogue_node, matched=False)
 
     def echo(msg: Odometry) -> None:
         ns = interface.ns_from_time(msg.header.stamp)
@@ -187,14 +223,13 @@ def test_rogue_echoing_the_state_stamp_beside_the_controller_ends_the_flight(gra
     np.testing.assert_array_equal(rec.state_ns, [interface.step_ns(k) for k in range(steps + 1)])
     np.testing.assert_allclose(rec.state, offline.state[0, :steps + 1], rtol=0, atol=1e-9)
     assert np.abs(rec.state).max() <= np.abs(offline.state[0]).max() + 1e-9
-    client.executor_.remove_node(rogue_node)
-    rogue_node.destroy_node()
     graph.check_alive()
 
 
-def test_malformed_thrust_stream_is_logged_throttled_and_the_flight_goes_on(graph, client):
+def test_malformed_thrust_stream_is_logged_throttled_and_the_flight_goes_on(graph, client,
+                                                                          endpoints):
     sim_only(graph, client)
-    pub = thrust_publisher(client, client)
+    pub = endpoints.thrust(client)
     client._states.clear()
     flight_id = client.start_flight()
     wait_state(client, 0)
