@@ -1,4 +1,4 @@
-"""System tests: plug-in altitude laws in the live controller node (sim + controller over DDS).
+"""System tests: the live controller node (sim + controller over DDS): plug-in laws, inputs.
 
 Each flight through the graph must equal the offline batch simulator flying the same law
 (:class:`altitude_lqr.law_batch.ControllerBatch`) to 1e-9; a law registered by a package
@@ -6,13 +6,16 @@ outside the four (``example_laws`` of this package, entry point ``smooth_pd``) i
 the controller node and by the offline simulator alike.
 """
 import subprocess
+import time
 
 from altitude_lqr.law_batch import ControllerBatch
 from altitude_lqr.law_registry import law_from_spec
 from analysis.graph_launch import executable
+from nav_msgs.msg import Path
 import numpy as np
 from pareto_planner.collocation import DesignProblem, TrajectoryDesigner
 from pareto_planner.reference import channel_samples
+import pytest
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
 
@@ -147,3 +150,50 @@ def test_controller_refuses_a_bad_start_up_law_in_one_line(ros_domain):
                           env=ros_domain.env())
     assert proc.returncode == 2
     assert proc.stderr.strip().count('\n') == 0 and "unknown law 'nolaw'" in proc.stderr
+
+
+def _hostile_paths() -> list[tuple[Path, str]]:
+    """Paths that break the planner's contract, with the reason the controller must give."""
+    now = time.time_ns()
+    empty = Path()                      # a default Path: stamp 0, no poses (crashed before)
+    other_frame = interface.reference_to_path(T, MIN_JERK)
+    other_frame.header.frame_id = 'base_link'
+    future = interface.reference_to_path(T, MIN_JERK, now + 10 * 365 * 86400 * 10**9)
+    wall = interface.reference_to_path(T + now * 1e-9, MIN_JERK)
+    return [(empty, "frame '' is not 'map'"), (other_frame, "frame 'base_link'"),
+            (future, 's in the future'), (wall, 'simulation clock from 0')]
+
+
+def test_paths_breaking_the_contract_are_refused_and_the_reference_kept(graph, client):
+    _start(graph, client, 'lqr_poles:p1=-20,p2=-200')
+    digest = client.publish_reference(T, MIN_JERK)
+    client.wait_controller(digest)
+    for n, (msg, reason) in enumerate(_hostile_paths(), start=1):
+        client.publish_path(msg)
+        status = client.wait_controller(digest, values={'references_rejected': n})
+        assert reason in status['reference_rejection'], status['reference_rejection']
+    graph.check_alive()
+    _check(client.fly(timeout=60.0), _offline('lqr_poles:p1=-20,p2=-200',
+                                              _altitude_only(MIN_JERK)))
+
+
+def test_a_reference_published_during_a_flight_is_used_from_the_next_one(graph, client):
+    _start(graph, client, 'lqr_poles:p1=-20,p2=-200', ['-p', 'flight_duration:=60.0'])
+    first = client.publish_reference(T, MIN_JERK)
+    client.wait_controller(first)
+    flight_id = client.start_flight()
+    client.spin_until(lambda: len(client._thrusts) > 10, 20.0, 'commands of the flight')
+    second = client.publish_reference(T, 0.5 * MIN_JERK)
+    client.wait_controller(first, values={'reference_pending': second})
+    client.stop_flight()
+    client.spin_until(lambda: client._event(interface.FLIGHT_END, flight_id) is not None,
+                      20.0, 'flight_end')
+    client.wait_controller(second, values={'reference_pending': 'none'})
+
+
+def test_the_watchdog_names_a_dead_sim_at_once(graph, client):
+    _start(graph, client, 'lqr_poles:p1=-20,p2=-200')
+    client.watchdog = graph.check_alive
+    graph.procs['sim'].kill()
+    with pytest.raises(RuntimeError, match='process sim exited'):
+        client.spin_until(lambda: False, 120.0, 'a flight that cannot come')

@@ -93,9 +93,14 @@ class ControllerNode(Node):
         self.declare_parameter('max_reference_poses', 100_000, ParameterDescriptor(
             description='largest reference Path accepted [poses]',
             integer_range=[IntegerRange(from_value=2, to_value=10_000_000, step=1)]))
+        self.declare_parameter('frame_id', interface.WORLD_FRAME, ParameterDescriptor(
+            description='frame a reference Path must be in (the planner\'s frame_id)'))
         self._law, self._pd, self._params, self._dt = self._read_law({})
         self._reference: ReferenceSamples | None = None
         self._path: tuple | None = None        # (issued ns, digest, t_ns, z) of the Path tracked
+        self._pending: tuple | None = None     # a Path that arrived during a flight
+        self._rejected = 0                     # reference Paths refused, and the last reason
+        self._rejection = 'none'
         self._knots: dict[int, tuple] = {}     # issued ns -> (t, y, v, a) of recent plans
         self._digest = 'none'
         self._issued_ns = -1
@@ -178,7 +183,10 @@ class ControllerNode(Node):
         values = status_values(self._law)
         values.update({'reference_digest': self._digest,
                        'reference_poses': 0 if self._reference is None else len(self._reference),
-                       'reference_rates': self._rates_state(), 'rate': 1.0 / self._dt})
+                       'reference_rates': self._rates_state(), 'rate': 1.0 / self._dt,
+                       'reference_pending': self._pending[1] if self._pending else 'none',
+                       'references_rejected': self._rejected,
+                       'reference_rejection': self._rejection})
         self._status_pub.publish(interface.status_message(STATUS_NAME, values))
 
     def _rates_state(self) -> str:
@@ -200,6 +208,8 @@ class ControllerNode(Node):
             self._end_wall = time.monotonic()
             if self._flight == flight_id:
                 self._flight = None
+            if self._pending is not None:
+                self._adopt(self._pending)
 
     def _on_knots(self, msg: JointTrajectory) -> None:
         try:
@@ -220,22 +230,37 @@ class ControllerNode(Node):
         try:
             if len(msg.poses) > limit:
                 raise ValueError(f'{len(msg.poses)} poses exceed max_reference_poses={limit}')
+            interface.check_reference_contract(msg, self.get_parameter('frame_id').value)
             t_ns, z = interface.path_to_reference(msg)
             digest = interface.path_digest(msg)
         except ValueError as exc:
-            self.get_logger().error(f'reference rejected, keeping {self._digest}: {exc}')
+            self.get_logger().error(f'reference rejected, keeping {self._digest}: {exc}',
+                                    throttle_duration_sec=2.0)
+            self._rejected += 1
+            self._rejection = str(exc)
+            self._publish_status()
             return
         issued = interface.path_issued_ns(msg)
-        if self._path is not None and issued <= self._issued_ns:
+        newest = max(self._issued_ns, self._pending[0] if self._pending else -1)
+        if self._path is not None and issued <= newest:
             if digest != self._digest:
                 self.get_logger().warning(
                     f'reference {digest} issued before the one tracked ({self._digest}) '
                     'arrived late: ignored')
             return
-        self._path = (issued, digest, t_ns, z)
-        self._issued_ns = issued
+        if self._flight_running():        # never switch references inside a flight
+            self._pending = (issued, digest, t_ns, z)
+            self.get_logger().info(f'reference {digest} arrived during flight '
+                                   f'{self._flight or "(starting)"}: used from the next one')
+            self._publish_status()
+            return
+        self._adopt((issued, digest, t_ns, z))
+
+    def _adopt(self, path: tuple) -> None:
+        self._path, self._pending = path, None
+        self._issued_ns = path[0]
         self._rebuild_reference()
-        self.get_logger().info(f'tracking reference {self._digest} ({len(t_ns)} poses, '
+        self.get_logger().info(f'tracking reference {self._digest} ({path[2].size} poses, '
                                f'rates {self._rates_state()})')
         self._publish_status()
 
@@ -268,6 +293,8 @@ class ControllerNode(Node):
             u1, u2 = self._last_command          # the same state again: the same command
         else:
             if stamp_ns < self._last_ns:        # the clock restarted: a new flight
+                if self._pending is not None:
+                    self._adopt(self._pending)
                 self._law.reset(None, self._dt)
             self._last_ns = stamp_ns
             y, v = float(state[plant.Y]), float(state[plant.YDOT])

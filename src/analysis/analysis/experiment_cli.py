@@ -217,6 +217,7 @@ def run_graph(args, out: pathlib.Path) -> dict:
             # graph processes are always stopped by the finally clauses below
             rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
             driver = StudyDriver(timeout=args.timeout, recorder=False)
+            driver.watchdog = graph.check_alive     # a dead process is named within 0.5 s
             try:
                 driver.wait_for_graph()
                 # one unrecorded warm-up flight: every DDS endpoint between sim and controller

@@ -22,6 +22,9 @@ from trajectory_msgs.msg import JointTrajectory
 
 from quad_sim import interface
 
+#: How often spin_until calls the watchdog while it waits [s].
+WATCHDOG_PERIOD = 0.5
+
 
 @dataclass
 class RecordedFlight:
@@ -50,6 +53,8 @@ class FlightClient(Node):
         self._thrust_stamps: set[int] = set()
         self._events: list[DiagnosticStatus] = []
         self.flight_ends = 0                   # flight_end markers heard since start-up
+        #: called every WATCHDOG_PERIOD while waiting; raises to end the wait (None: off)
+        self.watchdog = None
         self.controller_status: dict[str, str] | None = None
         if record:
             self.create_subscription(Odometry, interface.STATE_TOPIC, self._states.append,
@@ -82,10 +87,20 @@ class FlightClient(Node):
         return None if st is None else interface.parse_status(st)
 
     def spin_until(self, predicate, timeout: float, what: str) -> None:
-        """Spin until ``predicate()`` holds; TimeoutError naming ``what`` after ``timeout`` s."""
+        """Spin until ``predicate()`` holds; TimeoutError naming ``what`` after ``timeout`` s.
+
+        While waiting, :attr:`watchdog` (if set, e.g. the launcher's ``check_alive``) is
+        called every :data:`WATCHDOG_PERIOD`: a dead sim or controller is named at once,
+        not after the timeout.
+        """
         deadline = time.monotonic() + timeout
+        next_check = time.monotonic() + WATCHDOG_PERIOD
         while not predicate():
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if self.watchdog is not None and now > next_check:
+                self.watchdog()
+                next_check = now + WATCHDOG_PERIOD
+            if now > deadline:
                 raise TimeoutError(f'timed out after {timeout:g} s waiting for {what}')
             self.executor_.spin_once(timeout_sec=0.05)
 
@@ -97,16 +112,24 @@ class FlightClient(Node):
         issue stamp, as the planner publishes them.
         """
         msg = interface.reference_to_path(t, z, issued_ns)
-        if self._ref_pub is None:
-            self._ref_pub = self.create_publisher(Path, interface.REFERENCE_TOPIC,
-                                                  interface.LATCHED_QOS)
-            self._knots_pub = self.create_publisher(
-                JointTrajectory, interface.REFERENCE_KNOTS_TOPIC, interface.LATCHED_QOS)
+        self._ensure_publishers()
         if knots is not None:
             self._knots_pub.publish(interface.knots_to_trajectory(
                 *knots, interface.path_issued_ns(msg)))
         self._ref_pub.publish(msg)
         return interface.path_digest(msg)
+
+    def publish_path(self, msg: Path) -> None:
+        """Publish a ready-made Path on the reference topic (tests of hostile input)."""
+        self._ensure_publishers()
+        self._ref_pub.publish(msg)
+
+    def _ensure_publishers(self) -> None:
+        if self._ref_pub is None:
+            self._ref_pub = self.create_publisher(Path, interface.REFERENCE_TOPIC,
+                                                  interface.LATCHED_QOS)
+            self._knots_pub = self.create_publisher(
+                JointTrajectory, interface.REFERENCE_KNOTS_TOPIC, interface.LATCHED_QOS)
 
     def wait_for_graph(self, timeout: float = 20.0, controller: bool = True) -> None:
         """Wait until the sim's services (and the controller's topics) are matched."""
@@ -214,8 +237,16 @@ class FlightClient(Node):
         return RecordedFlight(flight_id, state_ns, state, thrust_ns, thrust, end, start or {})
 
     def close(self) -> None:
-        """Destroy the node (the caller shuts rclpy down)."""
+        """Destroy the node and its endpoints (the caller shuts rclpy down).
+
+        Publishers and subscriptions are destroyed one by one first: destroy_node alone left
+        them visible on the DDS graph in this rclpy build.
+        """
         self.executor_.remove_node(self)
+        for pub in list(self.publishers):
+            self.destroy_publisher(pub)
+        for sub in list(self.subscriptions):
+            self.destroy_subscription(sub)
         self.destroy_node()
 
 

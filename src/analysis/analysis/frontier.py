@@ -24,6 +24,8 @@ from quad_sim import plant, tracking
 DESIGN_RTOL = 1e-6
 #: Largest |recorded thrust - controller law on the recorded state and reference| [N].
 THRUST_ATOL = 1e-9
+#: Largest |recorded state k+1 - the plant stepped from recorded state k with thrust k|.
+STATE_ATOL = 1e-9
 WEIGHTED_SUM = 'weighted_sum'
 CLOSED_LOOP_OPTIMAL = 'closed_loop_optimal'
 
@@ -120,6 +122,30 @@ def _reference_at(record: FlightRecord) -> tuple[np.ndarray, list[str]]:
                                   'reference interpolated']
 
 
+def _replant_problems(record: FlightRecord, dt: float) -> list[str]:
+    """The recorded states must be the plant (Eqs. 7-9) stepped with the recorded thrusts.
+
+    Each state k+1 is recomputed from state k and thrust k in one vectorised step, with the
+    sim's plant parameters from its flight_start marker (the spec's without one). A thrust
+    integrated by the sim but not recorded (a second publisher) shows here.
+    """
+    start = record.markers.get('start', {})
+    try:
+        params = plant.PlantParams(**{k: float(start[k]) for k in ('mass', 'arm', 'gravity')
+                                      if k in start})
+    except (TypeError, ValueError) as exc:
+        return [f'plant parameters of the flight_start marker unusable: {exc}']
+    nxt, _ = plant.step(record.state[:-1], record.thrust[:, 0], record.thrust[:, 1], dt,
+                        params)
+    gap = float(np.max(np.abs(nxt - record.state[1:])))
+    if not gap <= STATE_ATOL:
+        k = int(np.argmax(np.max(np.abs(nxt - record.state[1:]), axis=-1)))
+        return [f'recorded states are not the plant stepped with the recorded thrusts (max '
+                f'|difference| {gap:.3g} at step {k}): a command the sim integrated is not in '
+                f'the record']
+    return []
+
+
 def flight_metrics(record: FlightRecord) -> FlightMetrics:
     """Design and actual metrics of one recorded flight (experiment spec definitions).
 
@@ -143,6 +169,7 @@ def flight_metrics(record: FlightRecord) -> FlightMetrics:
         problems.append('state stamps are not equally spaced')
     dt = float(dt_ns[0]) * 1e-9
     acc = plant.accelerations(record.state[:-1], record.thrust[:, 0], record.thrust[:, 1])
+    problems += _replant_problems(record, dt)
     ref, ref_problems = _reference_at(record)
     problems += ref_problems
     law = record.law()

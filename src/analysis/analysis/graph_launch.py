@@ -17,6 +17,8 @@ _LOCK_DIR = pathlib.Path(tempfile.gettempdir()) / 'pareto_stiffness_domains'
 #: Domain ids handed out (Fast DDS on Linux supports 0..232; stay in the conventional range).
 DOMAIN_RANGE = range(11, 101)
 _reservations = 0
+#: Locks of the ids this process used: kept until it exits (see :func:`reserve_domain`).
+_spent: list = []
 
 
 class DomainReservation:
@@ -35,10 +37,15 @@ class DomainReservation:
         return env
 
     def release(self) -> None:
-        """Free the domain id."""
+        """Done with the domain id; it stays locked until this process exits.
+
+        rclpy keeps a shut-down context's DDS participant (its latched samples, and endpoints
+        a destroyed node leaves on the graph) alive until garbage collection, so a later
+        graph on the same id, in this process or another, could hear them (seen: a leaked
+        thrust publisher ended another graph's flights with command_conflict).
+        """
         if self._handle is not None:
-            fcntl.flock(self._handle, fcntl.LOCK_UN)
-            self._handle.close()
+            _spent.append(self._handle)
             self._handle = None
 
     def __enter__(self) -> 'DomainReservation':
@@ -49,11 +56,12 @@ class DomainReservation:
 
 
 def reserve_domain() -> DomainReservation:
-    """Lock and return a ROS domain id no other process on this machine holds."""
+    """Lock and return a ROS domain id no process on this machine holds or has used.
+
+    An id stays locked until the process that reserved it exits (:meth:`release`), so no
+    graph ever shares a domain with what an earlier one left behind.
+    """
     _LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    # never hand one process the same id twice in a row: rclpy keeps a shut-down context's
-    # DDS participant (and its latched samples) alive until it is garbage collected, so a
-    # later test in the same process on the same domain would hear the earlier one
     global _reservations
     start = (os.getpid() + _reservations) % len(DOMAIN_RANGE)
     _reservations += 1
@@ -66,7 +74,8 @@ def reserve_domain() -> DomainReservation:
             handle.close()
             continue
         return DomainReservation(domain_id, handle)
-    raise RuntimeError(f'no free ROS domain id in {DOMAIN_RANGE}')
+    raise RuntimeError(f'no free ROS domain id in {DOMAIN_RANGE} (ids stay locked until the '
+                       f'process that used them exits; this one holds {len(_spent)})')
 
 
 def executable(package: str, name: str) -> str:

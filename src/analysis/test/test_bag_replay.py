@@ -2,8 +2,8 @@
 import os
 
 from analysis.bag_reader import scan_bag
+from analysis.graph_launch import reserve_domain
 import pytest
-from quad_sim.graph_launch import reserve_domain
 from test_bag_io import write_bag
 
 from analysis import replay_cli

@@ -112,3 +112,19 @@ def test_flight_without_steps_refused(flown):
     rec.thrust = rec.thrust[:0]
     with pytest.raises(ValueError, match='do not form a flight'):
         flight_metrics(rec)
+
+
+def test_a_thrust_integrated_but_not_recorded_is_flagged(flown):
+    # a second publisher's command, integrated by the sim, leaves states the recorded
+    # thrusts do not explain
+    _, records = flown
+    rec = copy.deepcopy(records[2])
+    rec.thrust[400] += 3.0
+    problems = flight_metrics(rec).problems
+    assert any('recorded states are not the plant stepped' in p and 'step 400' in p
+               for p in problems), problems
+
+
+def test_recorded_states_of_an_honest_flight_are_the_plant(flown):
+    _, records = flown
+    assert not any('not the plant' in p for r in records for p in flight_metrics(r).problems)

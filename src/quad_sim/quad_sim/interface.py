@@ -187,6 +187,33 @@ def path_to_reference(msg: Path) -> tuple[np.ndarray, np.ndarray]:
     return t_ns, z
 
 
+#: How far in the future a Path's issue stamp may be (clock skew between hosts) [ns].
+FUTURE_ISSUE_TOLERANCE_NS = 5_000_000_000
+
+
+def check_reference_contract(msg: Path, frame_id: str = WORLD_FRAME,
+                             now_ns: int | None = None,
+                             future_tolerance_ns: int = FUTURE_ISSUE_TOLERANCE_NS) -> None:
+    """Refuse (ValueError naming why) a Path that breaks the planner's contract.
+
+    The contract: frame ``frame_id`` for the Path and its poses, pose stamps on the
+    simulation clock starting at 0, an issue stamp (header) not in the future beyond the
+    tolerance (a plan "issued in 2036" would make every later plan look late).
+    """
+    if msg.header.frame_id != frame_id:
+        raise ValueError(f'reference frame {msg.header.frame_id!r} is not {frame_id!r}')
+    if any(p.header.frame_id not in ('', frame_id) for p in msg.poses):
+        raise ValueError(f'reference poses not all in frame {frame_id!r}')
+    if msg.poses and ns_from_time(msg.poses[0].header.stamp) != 0:
+        first = ns_from_time(msg.poses[0].header.stamp) * 1e-9
+        raise ValueError(f'reference pose stamps must be on the simulation clock from 0; the '
+                         f'first is at {first:.9g} s')
+    now = time.time_ns() if now_ns is None else int(now_ns)
+    ahead = path_issued_ns(msg) - now
+    if ahead > future_tolerance_ns:
+        raise ValueError(f'reference issued {ahead * 1e-9:.6g} s in the future')
+
+
 def path_issued_ns(msg: Path) -> int:
     """Issue time of a reference Path (its header stamp), see :func:`reference_to_path`."""
     return ns_from_time(msg.header.stamp)
@@ -244,7 +271,8 @@ def trajectory_to_knots(msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray, n
 
 #: Status values that are text whatever they look like (digests, ids, names, outcomes).
 TEXT_KEYS = frozenset({'reference_digest', 'status', 'design', 'estimator', 'solver_path',
-                       'law', 'controller_id', 'controller', 'mode', 'reference_rates'})
+                       'law', 'controller_id', 'controller', 'mode', 'reference_rates',
+                       'reference_pending', 'reference_rejection', 'spec'})
 
 
 def parse_status(values: dict[str, str] | DiagnosticStatus) -> dict:

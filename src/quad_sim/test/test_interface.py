@@ -87,3 +87,35 @@ def test_status_message_is_lossless_for_floats():
     msg = interface.status_message('x', {'a': 0.1 + 0.2, 'b': 3, 'c': 'ok'})
     kv = interface.key_values(msg)
     assert float(kv['a']) == 0.1 + 0.2 and kv['b'] == '3' and kv['c'] == 'ok'
+
+
+def _plan_path(issued_ns=None):
+    t = np.arange(11) * 1e-3
+    return interface.reference_to_path(t, 5.0 * t, issued_ns)
+
+
+def test_a_path_as_the_planner_publishes_it_meets_the_contract():
+    interface.check_reference_contract(_plan_path())
+
+
+def test_a_path_in_another_frame_is_refused():
+    msg = _plan_path()
+    msg.header.frame_id = 'base_link'
+    with pytest.raises(ValueError, match="frame 'base_link' is not 'map'"):
+        interface.check_reference_contract(msg)
+
+
+def test_a_path_with_wall_clock_pose_stamps_is_refused():
+    msg = _plan_path()
+    for pose in msg.poses:
+        pose.header.stamp.sec += 1_797_000_000
+    with pytest.raises(ValueError, match='simulation clock from 0'):
+        interface.check_reference_contract(msg)
+
+
+def test_a_path_issued_in_the_future_is_refused():
+    now = 1_797_000_000_000_000_000
+    msg = _plan_path(issued_ns=now + 10 * 365 * 86400 * 10**9)
+    with pytest.raises(ValueError, match='s in the future'):
+        interface.check_reference_contract(msg, now_ns=now)
+    interface.check_reference_contract(_plan_path(issued_ns=now + 10**9), now_ns=now)
