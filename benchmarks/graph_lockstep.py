@@ -127,8 +127,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.offline_only:
         return 0
 
-    from analysis.flight_client import FlightClient
-    from analysis.graph_launch import GraphProcesses, reserve_domain
+    from analysis.graph.flight_client import FlightClient
+    from analysis.graph.graph_launch import GraphProcesses, reserve_domain
     import numpy as np
     import rclpy
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark of the whole study: the offline engine vs the baseline a user would write.
 
-(a) ``experiment --offline``'s engine (analysis.offline_study.run_offline_study): the
+(a) ``experiment --offline``'s engine (analysis.study.offline_study.run_offline_study): the
     paper's four pole pairs, the 41-point mu sweep, the best mu refined to 1e-6 relative,
     the closed-loop-optimal reference; timed end to end (designer set-up included).
 (b) the baseline a user would write, in the same run: CasADi Opti + ipopt built per mu
@@ -92,7 +92,7 @@ def baseline_fly(y: np.ndarray, v: np.ndarray, poles: tuple) -> tuple[float, flo
 
 
 def run_graph(out: pathlib.Path) -> dict:
-    from analysis.graph_launch import executable
+    from analysis.graph.graph_launch import executable
     start = time.perf_counter()
     proc = subprocess.run([executable('analysis', 'experiment'), '--out', str(out)],
                           capture_output=True, text=True)
@@ -113,9 +113,9 @@ def main() -> int:
     parser.add_argument('--graph', action='store_true',
                         help='also run the full study through the live graph')
     args = parser.parse_args()
-    from analysis.frontier import flight_metrics
-
-    from analysis import offline_flights, offline_study
+    from analysis.paper import offline_flights
+    from analysis.paper.frontier import flight_metrics
+    from analysis.study import offline_study
 
     start = time.perf_counter()
     run = offline_study.run_offline_study()
@@ -158,7 +158,8 @@ def main() -> int:
     warm_s, plain_s = float(np.median(warm)), float(np.median(warm_plain))
     metrics = [flight_metrics(r) for r in run.records]
     # flights the baseline study needs: the sweep plus the bounded-Brent search to 1e-6 in
-    # log mu, which is the engine's own search (analysis.study.search_best_mu); counted there
+    # log mu, which is the engine's own search (analysis.study.sequence.search_best_mu);
+    # counted there
     search_evals = dict(run.evaluations)
     baseline_count = sum(sweep.size + n for n in search_evals.values())
 

@@ -49,7 +49,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     """Fly the ramp; return 0 on a complete flight, 1 otherwise."""
     args = parse_args(argv)
-    from analysis.graph_launch import GraphProcesses, reserve_domain
+    from analysis.graph.graph_launch import GraphProcesses, reserve_domain
 
     from altitude_lqr import control_laws, gains
     from quad_sim import closed_loop, plant, tracking
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
             graph.start('sim', 'quad_sim', 'sim')
             graph.start('controller', 'altitude_lqr', 'controller',
                         ros_args=['-p', f'lqr_poles.p1:={p1!r}', '-p', f'lqr_poles.p2:={p2!r}'])
-            from analysis.flight_client import FlightClient
+            from analysis.graph.flight_client import FlightClient
             import rclpy
             rclpy.init()
             client = FlightClient('ramp_flight')

@@ -7,7 +7,7 @@ cd "$ROOT"
 # shellcheck disable=SC1091
 source scripts/setup_env.sh
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-# outside the range analysis.graph_launch reserves for the tests (11-100)
+# outside the range analysis.graph.graph_launch reserves for the tests (11-100)
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$((RANDOM % 100 + 120))}"
 rm -rf build/*/pytest_cache log/latest_test
 set +e

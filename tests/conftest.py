@@ -1,8 +1,8 @@
 """Fixtures of the system tests: a private ROS domain and the graph's processes."""
 import os
 
-from analysis.flight_client import FlightClient
-from analysis.graph_launch import GraphProcesses, reserve_domain
+from analysis.graph.flight_client import FlightClient
+from analysis.graph.graph_launch import GraphProcesses, reserve_domain
 import pytest
 import rclpy
 

@@ -10,7 +10,7 @@ import time
 
 from altitude_lqr.law_batch import ControllerBatch
 from altitude_lqr.law_registry import law_from_spec
-from analysis.graph_launch import executable
+from analysis.graph.graph_launch import executable
 from nav_msgs.msg import Path
 import numpy as np
 from pareto_planner.collocation import DesignProblem, TrajectoryDesigner

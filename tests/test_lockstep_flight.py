@@ -1,9 +1,10 @@
 """System test: the installed `sim` and `controller` fly lockstep flights over DDS.
 
 The two executables run in their own processes on a reserved domain; this test process runs a
-real rclpy node (analysis.flight_client.FlightClient) that publishes the reference, starts the
-flights and records state and thrust. The recorded flight must equal the offline closed loop
-(quad_sim.closed_loop.simulate with altitude_lqr.control_laws.rotor_thrusts) to 1e-9.
+real rclpy node (analysis.graph.flight_client.FlightClient) that publishes the reference,
+starts the flights and records state and thrust. The recorded flight must equal the offline
+closed loop (quad_sim.closed_loop.simulate with altitude_lqr.control_laws.rotor_thrusts) to
+1e-9.
 """
 import time
 

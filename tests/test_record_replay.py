@@ -1,7 +1,7 @@
 """System test: record two live flights to MCAP, read them back, replay into a second recorder.
 
 The installed `sim`, `controller` and `recorder` run in separate processes on a reserved
-domain; this test process runs a real rclpy node (analysis.flight_client.FlightClient) that
+domain; this test process runs a real rclpy node (analysis.graph.flight_client.FlightClient) that
 publishes the reference Path and a design-metrics DiagnosticStatus (both latched) and flies two
 1 s lockstep flights. The bag must open with the independent reader `rosbags`, read_bag must
 return both flights equal to the offline closed loop to 1e-9, and `replay --max-speed` into a
@@ -13,8 +13,10 @@ import signal
 import subprocess
 import time
 
-from analysis.flight_client import FlightClient
-from analysis.recorder_node import STATUS_NAME, STATUS_TOPIC
+from analysis.bags import bag_reader
+from analysis.bags.recorder_node import STATUS_NAME, STATUS_TOPIC
+from analysis.graph import graph_launch
+from analysis.graph.flight_client import FlightClient
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
@@ -23,8 +25,7 @@ from rclpy.qos import QoSProfile
 from rosbags.highlevel import AnyReader
 
 from altitude_lqr import control_laws, gains
-from analysis import bag_reader
-from quad_sim import closed_loop, graph_launch, interface, plant
+from quad_sim import closed_loop, interface, plant
 
 T = np.arange(1001) * plant.DT
 REFERENCES = (5.0 * (10 * T**3 - 15 * T**4 + 6 * T**5),    # smooth rest-to-rest 5 m

@@ -10,6 +10,8 @@ import re
 import signal
 import subprocess
 
+from analysis.bags import bag_reader
+from analysis.graph import graph_launch
 from diagnostic_msgs.msg import DiagnosticStatus
 from mcap.reader import SeekingReader
 import pytest
@@ -20,8 +22,7 @@ from sensor_msgs.msg import JointState
 from test_record_replay import driver  # noqa: F401 - the driver fixture
 import yaml
 
-from analysis import bag_reader
-from quad_sim import graph_launch, interface
+from quad_sim import interface
 
 TOPICS = [interface.THRUST_TOPIC, interface.FLIGHT_EVENTS_TOPIC]
 #: Publisher history for bursts: every sample kept until the recorder acknowledged it.

@@ -6,13 +6,14 @@ on a reserved domain; the recorder's status counts what arrived.
 import signal
 import subprocess
 
-from analysis.bag_writer import BagWriter
+from analysis.bags import bag_reader, message_types
+from analysis.bags.bag_writer import BagWriter
+from analysis.graph import graph_launch
 from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
 from test_record_replay import driver  # noqa: F401 - the driver fixture
 
-from analysis import bag_reader, message_types
-from quad_sim import graph_launch, interface
+from quad_sim import interface
 
 
 def thrust_bag(path, total: int, chunk_size: int = 1 << 20) -> None:

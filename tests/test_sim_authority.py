@@ -8,8 +8,8 @@ signal: a state, a flight_end marker, a match count, a service answer.
 import subprocess
 import time
 
-from analysis.flight_client import FlightClient
-from analysis.graph_launch import executable
+from analysis.graph.flight_client import FlightClient
+from analysis.graph.graph_launch import executable
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
@@ -32,15 +32,6 @@ def unattributed(*gids: str) -> str:
     """How the sim names a command that any of the publishers ``gids`` may have sent."""
     return (f'unattributed (one of {len(gids)} publishers on the thrust topic: '
             f'{", ".join(sorted(gids))})')
-
-
-@pytest.fixture
-def client(ros_domain):
-    rclpy.init()
-    node = FlightClient('test_authority_client')
-    yield node
-    node.close()
-    rclpy.try_shutdown()
 
 
 class Endpoints:

@@ -9,21 +9,21 @@ import pathlib
 import re
 import subprocess
 
-from analysis.bag_reader import read_bag
-from analysis.frontier import (
+from analysis.bags.bag_reader import read_bag
+from analysis.graph.graph_launch import executable
+from analysis.paper.frontier import (
     CLOSED_LOOP_OPTIMAL,
     analyse_controller,
     flight_metrics,
     group_by_controller,
 )
-from analysis.graph_launch import executable
-from analysis.study import StudySettings
+from analysis.study import offline_study
+from analysis.study.sequence import StudySettings
 from pareto_planner.closed_loop_optimal import closed_loop_optimal
 from pareto_planner.collocation import TrajectoryDesigner
 import pytest
 from rosbags.highlevel import AnyReader
 
-from analysis import offline_study
 from quad_sim import interface
 
 MUS = ['100', '3000', '100000']

@@ -24,11 +24,11 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'recorder=analysis.recorder_node:main',
-            'replay=analysis.replay_cli:main',
-            'reindex=analysis.reindex_cli:main',
-            'analyze=analysis.analyze_cli:main',
-            'experiment=analysis.experiment_cli:main',
+            'recorder=analysis.bags.recorder_node:main',
+            'replay=analysis.bags.replay_cli:main',
+            'reindex=analysis.bags.reindex_cli:main',
+            'analyze=analysis.outputs.analyze_cli:main',
+            'experiment=analysis.study.experiment_cli:main',
         ],
     },
 )

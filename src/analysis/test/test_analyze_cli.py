@@ -3,13 +3,15 @@ import json
 import pathlib
 
 from altitude_lqr.altitude_law import status_values
-from analysis.bag_writer import BagWriter
-from analysis.frontier import analyse_controller, flight_metrics, group_by_controller
-from analysis.study import pole_specs
+from analysis.bags import message_types
+from analysis.bags.bag_writer import BagWriter
+from analysis.outputs import analyze_cli
+from analysis.paper.frontier import analyse_controller, flight_metrics, group_by_controller
+from analysis.study import offline_study
+from analysis.study.sequence import pole_specs
 import pytest
 from rclpy.serialization import serialize_message
 
-from analysis import analyze_cli, message_types, offline_study
 from quad_sim import interface
 
 POLES = ((-20.0, -200.0), (-50.0, -500.0))

@@ -1,12 +1,12 @@
 """rosbag2 conventions of the bags (types, definitions, QoS YAML) and the CLIs' bad input."""
-from analysis.bag_writer import BagWriter
+from analysis.bags import message_types, replay_cli
+from analysis.bags.bag_writer import BagWriter
 from mcap_ros2.reader import read_ros2_messages
 import pytest
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosbags.rosbag2.metadata import parse_qos
 
-from analysis import message_types, replay_cli
 from quad_sim import interface
 
 

@@ -1,8 +1,9 @@
 """Bag reader on damaged files: CRCs checked, damaged chunks skipped and named, never raises."""
 import io
 
-from analysis.bag_reader import read_bag, scan_bag
-from analysis.bag_writer import BagWriter
+from analysis.bags import message_types
+from analysis.bags.bag_reader import read_bag, scan_bag
+from analysis.bags.bag_writer import BagWriter
 from mcap.reader import make_reader
 from mcap.records import Chunk, DataEnd
 from mcap.stream_reader import StreamReader
@@ -10,7 +11,6 @@ import numpy as np
 from rclpy.serialization import serialize_message
 from test_bag_io import T0, flight_data, flight_messages, write_bag
 
-from analysis import message_types
 from quad_sim import interface
 
 FLIGHTS = (1, 2, 3)

@@ -1,7 +1,7 @@
 """read_bags: a bag or a flight given twice is counted once, with a problem line."""
 import shutil
 
-from analysis.bag_reader import read_bags
+from analysis.bags.bag_reader import read_bags
 from test_bag_io import write_bag
 
 

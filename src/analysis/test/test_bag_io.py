@@ -3,8 +3,9 @@ import pathlib
 
 from altitude_lqr.control_laws import rotor_thrusts
 from altitude_lqr.gains import gains_from_poles
-from analysis.bag_reader import iter_messages, read_bag
-from analysis.bag_writer import BagWriter
+from analysis.bags import message_types
+from analysis.bags.bag_reader import iter_messages, read_bag
+from analysis.bags.bag_writer import BagWriter
 import numpy as np
 import pytest
 from quad_sim.closed_loop import simulate
@@ -14,7 +15,6 @@ from rosbags.interfaces import QosDurability
 from rosgraph_msgs.msg import Clock
 import yaml
 
-from analysis import message_types
 from quad_sim import interface
 
 STEPS = 1000

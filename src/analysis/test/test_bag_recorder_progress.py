@@ -1,5 +1,5 @@
 """The recorder's safe point: when a flight's streams are complete (pure bookkeeping)."""
-from analysis.recorder_node import FlightProgress, stream_stamp_ns
+from analysis.bags.recorder_node import FlightProgress, stream_stamp_ns
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 

@@ -1,12 +1,11 @@
 """replay: option values refused in one line; a damaged chunk is skipped, never a crash."""
 import os
 
-from analysis.bag_reader import scan_bag
-from analysis.graph_launch import reserve_domain
+from analysis.bags import replay_cli
+from analysis.bags.bag_reader import scan_bag
+from analysis.graph.graph_launch import reserve_domain
 import pytest
 from test_bag_io import write_bag
-
-from analysis import replay_cli
 
 
 @pytest.mark.parametrize('value', ['0', '-5', 'inf', 'nan'])

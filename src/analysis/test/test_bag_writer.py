@@ -1,8 +1,8 @@
 """BagWriter: never overwrites, ros2-style default name, flush makes data durable."""
 import datetime
 
-from analysis.bag_reader import scan_bag
-from analysis.bag_writer import BagWriter, default_output
+from analysis.bags.bag_reader import scan_bag
+from analysis.bags.bag_writer import BagWriter, default_output
 import pytest
 from test_bag_io import study_writer
 

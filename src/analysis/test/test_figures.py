@@ -1,10 +1,11 @@
 """Figures: files exist and the plotted data are the analysis' numbers, non-trivial."""
-from analysis.frontier import analyse_controller, flight_metrics, group_by_controller
-from analysis.study import pole_specs
+from analysis.outputs import figures
+from analysis.paper import offline_flights
+from analysis.paper.frontier import analyse_controller, flight_metrics, group_by_controller
+from analysis.study import offline_study
+from analysis.study.sequence import pole_specs
 import numpy as np
 import pytest
-
-from analysis import figures, offline_flights, offline_study
 
 POLES = ((-10.0, -100.0), (-20.0, -200.0), (-50.0, -500.0))
 

@@ -2,19 +2,18 @@
 import copy
 
 from altitude_lqr.law_registry import law_from_spec, poles_spec
-from analysis.frontier import (
+from analysis.paper.frontier import (
     CLOSED_LOOP_OPTIMAL,
     analyse_controller,
     flight_metrics,
     group_by_controller,
     knot_profile_from_samples,
 )
+from analysis.study import offline_study
 import numpy as np
 from pareto_planner.closed_loop_optimal import closed_loop_optimal
 from pareto_planner.collocation import TrajectoryDesigner
 import pytest
-
-from analysis import offline_study
 
 POLES = (-20.0, -200.0)
 LAW = law_from_spec(poles_spec(*POLES))

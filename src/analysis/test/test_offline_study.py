@@ -4,15 +4,15 @@ import math
 from altitude_lqr.control_laws import rotor_thrusts
 from altitude_lqr.gains import gains_from_poles
 from altitude_lqr.law_registry import law_from_spec, poles_spec
-from analysis.frontier import analyse_controller, flight_metrics, group_by_controller
-from analysis.paper_results import evaluate_results
-from analysis.study import bracket_around_best, search_best_mu
+from analysis.paper.frontier import analyse_controller, flight_metrics, group_by_controller
+from analysis.paper.paper_results import evaluate_results
+from analysis.study import offline_study
+from analysis.study.sequence import bracket_around_best, search_best_mu
 import numpy as np
 from pareto_planner.reference import reference_samples
 from pareto_planner.sweep import default_mus
 import pytest
 
-from analysis import offline_study
 from quad_sim import closed_loop
 
 POLES = ((-20.0, -200.0), (-50.0, -500.0))

@@ -2,8 +2,8 @@
 import io
 import pathlib
 
-from analysis.bag_reader import scan_bag
-from analysis.reindex_cli import main, reindex
+from analysis.bags.bag_reader import scan_bag
+from analysis.bags.reindex_cli import main, reindex
 from mcap.reader import SeekingReader
 from rosbags.highlevel import AnyReader
 from test_bag_io import write_bag

@@ -2,11 +2,11 @@
 import csv
 import json
 
-from analysis.analyze_cli import analyse
-from analysis.study import pole_specs
+from analysis.outputs import report
+from analysis.outputs.analyze_cli import analyse
+from analysis.study import offline_study
+from analysis.study.sequence import pole_specs
 import pytest
-
-from analysis import offline_study, report
 
 POLES = ((-10.0, -100.0), (-30.0, -300.0))
 CONTROLLER_KEYS = {'poles', 'lambda', 'k1', 'k2', 'design_J0', 'design_E0', 'actual_J0',

@@ -1,7 +1,7 @@
 """Spring model, Eq. (34), against hand-worked values."""
 import math
 
-from analysis.spring import spring_constant, spring_from_front
+from analysis.paper.spring import spring_constant, spring_from_front
 import pytest
 
 

@@ -1,7 +1,7 @@
 """The study's live flight backend: every flight through the graph, driven by the study driver.
 
-:func:`analysis.study.run_study` on :class:`GraphBackend` flies each request as one real
-flight (:class:`analysis.study_driver.StudyDriver`: the planner designs it, the controller
+:func:`analysis.study.sequence.run_study` on :class:`GraphBackend` flies each request as one real
+flight (:class:`analysis.study.study_driver.StudyDriver`: the planner designs it, the controller
 flies it at 1 kHz with the sim, the recorder writes it); each search candidate is a flight.
 """
 import time
@@ -9,8 +9,8 @@ from typing import Callable
 
 from altitude_lqr.altitude_law import AltitudeLaw
 
-from analysis.study import WEIGHTED_SUM, FlightRequest, Flown
-from analysis.study_driver import LiveFlight, StudyDriver
+from analysis.study.sequence import WEIGHTED_SUM, FlightRequest, Flown
+from analysis.study.study_driver import LiveFlight, StudyDriver
 
 
 class Progress:

@@ -1,6 +1,6 @@
 """The study's offline flight backend: design with the planner core, fly with the batch simulator.
 
-Each phase of :func:`analysis.study.run_study` is one batch of
+Each phase of :func:`analysis.study.sequence.run_study` is one batch of
 :func:`quad_sim.closed_loop.simulate` with every row's own law
 (:class:`altitude_lqr.law_batch.ControllerBatch`, the laws the controller node runs). For a
 law linear in the reference the sweep's batch also flies the basis references
@@ -8,7 +8,7 @@ law linear in the reference the sweep's batch also flies the basis references
 costed by superposition of simulator flights around the sweep's best flight
 (:class:`~pareto_planner.closed_loop_optimal.ClosedLoopResponse`, within a direct flight's
 round-off); any other law's candidates are flown directly. Every flight is handed back as a
-:class:`~analysis.flight_record.FlightRecord`, the same record the bag reader produces.
+:class:`~analysis.bags.flight_record.FlightRecord`, the same record the bag reader produces.
 """
 from typing import Callable
 
@@ -22,14 +22,14 @@ from pareto_planner.closed_loop_optimal import (
 from pareto_planner.collocation import Design, TrajectoryDesigner
 from threadpoolctl import threadpool_limits
 
-from analysis.offline_flights import (
+from analysis.paper.offline_flights import (
     channels_of,
     designer_for,
     fly_designs,
     fly_references,
     record_of,
 )
-from analysis.study import (
+from analysis.study.sequence import (
     CLOSED_LOOP_OPTIMAL,
     PAPER_CONTROLLERS,
     STUDY_POLES,
@@ -160,7 +160,7 @@ def single_thread_blas() -> threadpool_limits:
 
 
 def run_offline_study(settings: StudySettings = StudySettings()) -> StudyRun:
-    """The whole study offline (:func:`analysis.study.run_study` on :class:`OfflineBackend`).
+    """The whole study offline: :func:`analysis.study.sequence.run_study`, offline backend.
 
     Two simulator batches carry the work: the sweep with every linear controller's basis
     flights, then the refined bests and the closed-loop optima. All of it runs with

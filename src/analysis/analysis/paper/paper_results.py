@@ -20,7 +20,7 @@ controller and a monotonicity check across the ordered controllers:
 """
 import math
 
-from analysis.frontier import ControllerAnalysis
+from analysis.paper.frontier import ControllerAnalysis
 
 
 def cost_gap(c: ControllerAnalysis, mus: set | None = None) -> float:

@@ -1,8 +1,8 @@
 """``reindex BAG``: rewrite a footerless, truncated or damaged bag into a complete one.
 
 Like ``ros2 bag reindex``, for the bags a killed recorder leaves (no summary, no footer, no
-metadata.yaml): every message :mod:`analysis.bag_reader` can still read (intact chunks, in
-file order) is written again with :class:`analysis.bag_writer.BagWriter` (same topics, types,
+metadata.yaml): every message :mod:`analysis.bags.bag_reader` can still read (intact chunks, in
+file order) is written again with :class:`analysis.bags.bag_writer.BagWriter` (same topics, types,
 offered QoS, log and publish times), so mcap's seeking reader and ``rosbags`` open the result.
 A rosbag2 directory is rewritten in place: its MCAP files become one ``<name>_0.mcap`` plus a
 fresh ``metadata.yaml``; a ``.mcap`` file is rewritten as itself. The original files are kept
@@ -16,7 +16,7 @@ import sys
 
 import yaml
 
-from analysis import bag_reader, bag_writer
+from analysis.bags import bag_reader, bag_writer
 
 
 def reindex(path: str | os.PathLike, compression: str = 'zstd') -> tuple[int, list[str]]:

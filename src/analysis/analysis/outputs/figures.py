@@ -14,8 +14,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from analysis.flight_record import FlightRecord  # noqa: E402
-from analysis.frontier import ControllerAnalysis  # noqa: E402
+from analysis.bags.flight_record import FlightRecord  # noqa: E402
+from analysis.paper.frontier import ControllerAnalysis  # noqa: E402
 from quad_sim import plant  # noqa: E402
 
 #: Paper figure numbers per pole pair: (fronts, best compromise on the design front).

@@ -15,8 +15,8 @@ from altitude_lqr.reference import ReferenceSamples
 import numpy as np
 from pareto_planner.reference import interpolation_matrix
 
-from analysis.flight_record import ControllerNamed, FlightRecord
-from analysis.spring import SpringModel, spring_from_front
+from analysis.bags.flight_record import ControllerNamed, FlightRecord
+from analysis.paper.spring import SpringModel, spring_from_front
 from pareto_planner import estimators, metrics
 from quad_sim import plant, tracking
 

@@ -1,4 +1,4 @@
-"""Read MCAP bags back into flights (:class:`analysis.flight_record.FlightRecord`).
+"""Read MCAP bags back into flights (:class:`analysis.bags.flight_record.FlightRecord`).
 
 The reader walks each MCAP file front to back (``mcap.stream_reader.StreamReader``, no summary
 needed), so a truncated bag still yields every complete chunk. Every chunk is decompressed and
@@ -37,8 +37,8 @@ import numpy as np
 from rclpy.serialization import deserialize_message
 import yaml
 
-from analysis import message_types
-from analysis.flight_record import FlightRecord
+from analysis.bags import message_types
+from analysis.bags.flight_record import FlightRecord
 from quad_sim import interface
 
 #: Topics read_bag deserialises to build flights (the others are only counted).

@@ -2,10 +2,11 @@
 
 Graph mode starts the planner, controller, sim and recorder as separate processes (the
 executables ``ros2 run`` starts) on a reserved ROS domain and runs the study
-(:func:`analysis.study.run_study`) on the live backend (:mod:`analysis.graph_backend`): per
+(:func:`analysis.study.sequence.run_study`) on the live backend
+(:mod:`analysis.study.graph_backend`): per
 controller the mu sweep, a bounded scalar search of the least actual cost in log mu to
 ``--search-tol`` relative in mu (every evaluation a real flight), then the closed-loop-optimal
-reference. It then analyses the bag(s) (:func:`analysis.analyze_cli.analyse`) and prints
+reference. It then analyses the bag(s) (:func:`analysis.outputs.analyze_cli.analyse`) and prints
 where the report is. ``--offline`` runs the same study on the offline batch simulator.
 Controllers are ``--controller law:name=value,...`` (repeatable) or ``--poles`` pairs of the
 paper's law; default the paper's four.
@@ -22,9 +23,9 @@ from altitude_lqr.law_registry import available_laws, law_from_spec, parse_pole_
 from pareto_planner.sweep import default_mus
 from quad_sim.cli import OneLineParser
 
-from analysis import offline_study
-from analysis.analyze_cli import add_analysis_options, analyse
-from analysis.study import PAPER_CONTROLLERS, StudySettings, pole_specs, run_study
+from analysis.outputs.analyze_cli import add_analysis_options, analyse
+from analysis.study import offline_study
+from analysis.study.sequence import PAPER_CONTROLLERS, StudySettings, pole_specs, run_study
 
 DEFAULT_CONFIG = 'study.yaml'
 
@@ -190,10 +191,10 @@ def run_graph(args, out: pathlib.Path) -> dict:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from analysis.bag_reader import read_bag
-    from analysis.graph_backend import GraphBackend, Progress
-    from analysis.graph_launch import GraphProcesses, reserve_domain
-    from analysis.study_driver import StudyDriver
+    from analysis.bags.bag_reader import read_bag
+    from analysis.graph.graph_launch import GraphProcesses, reserve_domain
+    from analysis.study.graph_backend import GraphBackend, Progress
+    from analysis.study.study_driver import StudyDriver
     config = _config_path()
     params = ['--params-file', str(config)] if config else []
     bag = out / 'bags' / 'study.mcap'
@@ -264,7 +265,7 @@ def run_graph(args, out: pathlib.Path) -> dict:
 
 def _driver_vs_bag(live: dict, records: list) -> float | None:
     """Largest |actual cost (driver, live) - actual cost (bag)| over the common flights."""
-    from analysis.frontier import flight_metrics
+    from analysis.paper.frontier import flight_metrics
     diffs = [abs(live[r.flight_id].actual_J - flight_metrics(r).actual_J)
              for r in records if r.flight_id in live]
     return max(diffs) if diffs else None

@@ -13,8 +13,8 @@ import math
 import os
 import pathlib
 
-from analysis.frontier import ControllerAnalysis, FlightMetrics
-from analysis.paper_results import per_controller_results
+from analysis.paper.frontier import ControllerAnalysis, FlightMetrics
+from analysis.paper.paper_results import per_controller_results
 
 CSV_COLUMNS = ('mu', 'J_design', 'E_design', 'actual_J', 'actual_E', 'J_design_path',
                'E_design_path', 'flight_id', 'bag')

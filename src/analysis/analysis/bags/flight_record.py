@@ -1,6 +1,6 @@
 """One recorded flight, as the bag reader hands it to the offline analysis.
 
-This is the contract between :mod:`analysis.bag_reader` (MCAP -> flights) and the frontier
+This is the contract between :mod:`analysis.bags.bag_reader` (MCAP -> flights) and the frontier
 analysis: everything needed to recompute the design metrics from the reference Path and the
 actual cost and error (experiment spec) from the recorded states and thrusts.
 """

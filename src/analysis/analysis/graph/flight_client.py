@@ -1,6 +1,6 @@
 """The one client that flies flights on the graph: start a flight, collect it, end marker.
 
-Used by the study driver (:class:`analysis.study_driver.StudyDriver`, which adds the planner
+Used by the study driver (:class:`analysis.study.study_driver.StudyDriver`, which adds the planner
 and controller parameters and the recorder), the system tests, ``scripts/ramp_flight.py`` and
 the benchmarks. It can publish a reference Path (latched, with its knots) itself, waits until
 the controller reports tracking it, calls ``start_flight`` and collects the states, thrusts

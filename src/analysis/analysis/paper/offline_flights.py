@@ -3,7 +3,7 @@
 The layer below the study and the outputs: the planner core's designers (built once per
 problem), the reference channels (r, v_ref, a_ref) of designs, one batch of
 :func:`quad_sim.closed_loop.simulate` with :class:`altitude_lqr.law_batch.ControllerBatch`
-(the laws the controller node runs), and the :class:`~analysis.flight_record.FlightRecord` of
+(the laws the controller node runs), and the :class:`~analysis.bags.flight_record.FlightRecord` of
 each flight, the same record the bag reader produces.
 """
 import functools
@@ -16,7 +16,7 @@ from pareto_planner.collocation import Design, DesignProblem, TrajectoryDesigner
 from pareto_planner.planning import design_metrics
 from pareto_planner.reference import channel_samples
 
-from analysis.flight_record import FlightRecord
+from analysis.bags.flight_record import FlightRecord
 from quad_sim import closed_loop, flight
 
 RATE_HZ = 1000.0

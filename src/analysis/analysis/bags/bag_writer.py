@@ -3,7 +3,7 @@
 Layout: a rosbag2 bag directory ``<path>/`` holding ``<name>_0.mcap`` and ``metadata.yaml``
 (version 9, Jazzy), or a single file when ``path`` ends in ``.mcap``. The MCAP file has
 profile ``ros2``, one ``ros2msg`` schema per type (full definition, see
-:mod:`analysis.message_types`), ``cdr`` channels with rosbag2's channel metadata
+:mod:`analysis.bags.message_types`), ``cdr`` channels with rosbag2's channel metadata
 (``offered_qos_profiles``, ``topic_type_hash``), zstd- or lz4-compressed chunks, the message
 and chunk indexes and a summary, plus a ``rosbag2`` metadata record at the end.
 
@@ -22,7 +22,7 @@ from mcap.writer import CompressionType, Writer
 from rclpy.qos import QoSProfile
 import yaml
 
-from analysis import message_types
+from analysis.bags import message_types
 
 METADATA_VERSION = 9
 COMPRESSION = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
@@ -110,7 +110,7 @@ class BagWriter:
         """Close the open chunk (if it holds a message) and hand it to the OS.
 
         After this, everything written so far survives the process being killed (not a power
-        loss: no fsync); a file without footer is readable by :mod:`analysis.bag_reader` and
+        loss: no fsync); a file without footer is readable by :mod:`analysis.bags.bag_reader` and
         rewritten into a complete bag by ``reindex``.
         """
         if self.unflushed and not self.closed:

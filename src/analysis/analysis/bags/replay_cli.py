@@ -30,7 +30,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from analysis import bag_reader, message_types
+from analysis.bags import bag_reader, message_types
 
 #: Messages/s at --max-speed: a live `recorder` on a loaded 2-core machine keeps up.
 DEFAULT_MAX_RATE = 5000.0

@@ -5,9 +5,9 @@ mu sweep (Eq. 23) are flown, the least actual cost is located in log mu by scipy
 Brent search to ``search_tol`` relative in mu (each candidate costed by the backend), and the
 refined best (when no flight of it exists yet) and the closed-loop-optimal reference (for a
 law linear in the reference) are flown. A flight backend does the flying: the live graph
-(:mod:`analysis.graph_backend`, every evaluation a flight through DDS) or the offline batch
-simulator (:mod:`analysis.offline_study`). Both return
-:class:`~analysis.flight_record.FlightRecord`, the bag reader's record, so one analysis
+(:mod:`analysis.study.graph_backend`, every evaluation a flight through DDS) or the offline batch
+simulator (:mod:`analysis.study.offline_study`). Both return
+:class:`~analysis.bags.flight_record.FlightRecord`, the bag reader's record, so one analysis
 serves all.
 """
 from dataclasses import dataclass, field
@@ -23,7 +23,7 @@ from pareto_planner.planning import design_problem
 from pareto_planner.sweep import default_mus
 from scipy.optimize import minimize_scalar
 
-from analysis.flight_record import FlightRecord
+from analysis.bags.flight_record import FlightRecord
 
 #: The study's four eigenvalue pairs (experiment spec).
 STUDY_POLES = ((-10.0, -100.0), (-20.0, -200.0), (-30.0, -300.0), (-50.0, -500.0))

@@ -1,13 +1,13 @@
 """Driver node of the live study: sets parameters, waits for the graph, flies, measures.
 
-A :class:`~analysis.flight_client.FlightClient` (the one client that flies flights) that talks
-to the graph only through its public interface (:mod:`quad_sim.interface`): it sets the
+A :class:`~analysis.graph.flight_client.FlightClient` (the one client that flies flights)
+that talks to the graph only through its public interface (:mod:`quad_sim.interface`): it sets the
 controller's law and the planner's controller/mu/design through the ROS parameter services
 (rcl_interfaces/srv/SetParametersAtomically: the combination is validated), waits for the
 planner's new ``design_metrics`` (new plan_id, status ok, the requested values) and for the
 controller's ``controller_status`` to name the same controller id and reference digest (with
 the reference rates where the law uses them), flies, and waits for the recorder. The actual
-cost and error it hands back are computed by :func:`analysis.frontier.flight_metrics` on
+cost and error it hands back are computed by :func:`analysis.paper.frontier.flight_metrics` on
 what it received, the same function the bag analysis uses.
 """
 from dataclasses import dataclass
@@ -21,9 +21,9 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
 from trajectory_msgs.msg import JointTrajectory
 
-from analysis.flight_client import FlightClient, RecordedFlight
-from analysis.flight_record import FlightRecord
-from analysis.frontier import FlightMetrics, flight_metrics
+from analysis.bags.flight_record import FlightRecord
+from analysis.graph.flight_client import FlightClient, RecordedFlight
+from analysis.paper.frontier import FlightMetrics, flight_metrics
 from quad_sim import interface
 
 #: The recorder's latched status (values: messages, flight_end count, ...).

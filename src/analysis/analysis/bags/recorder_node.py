@@ -8,7 +8,7 @@ stderr and exit code 2.
 Subscriptions are raw (``raw=True``): the CDR bytes DDS delivered go to the bag unchanged.
 log_time and publish_time are both the receive time (system clock, ns), as rosbag2 records
 without publisher timestamps. The channel QoS written is the one the study's publishers offer
-(:data:`analysis.message_types.STUDY_TOPICS`, from ``quad_sim.interface``), so latched topics
+(:data:`analysis.bags.message_types.STUDY_TOPICS`, from ``quad_sim.interface``), so latched topics
 latch again on replay. A latched ``/recorder/status`` (DiagnosticStatus ``recorder_status``:
 output, messages, messages_flushed (in the file: they survive a SIGKILL), flight_end,
 flights_flushed and last_flushed_flight (below), subscribed, and per topic ``count <topic>``
@@ -51,7 +51,7 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
-from analysis import bag_writer, message_types
+from analysis.bags import bag_writer, message_types
 from quad_sim import interface
 
 STATUS_TOPIC = '/recorder/status'

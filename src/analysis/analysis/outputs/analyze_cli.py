@@ -1,6 +1,6 @@
 """``analyze BAG... --out DIR``: the study's numbers, figures and report from MCAP bags alone.
 
-Reads every flight of the bags (:func:`analysis.bag_reader.read_bag`), computes per flight the
+Reads every flight of the bags (:func:`analysis.bags.bag_reader.read_bag`), computes per flight the
 design point (Eq. 32, checked against the recorded Path) and the actual point (Eq. 11 and the
 actual error), per controller the fronts, best compromise and spring (Eq. 34), the paper's
 Results 1-3, re-flies every recorded reference offline (graph vs offline difference), and
@@ -15,15 +15,16 @@ import sys
 import numpy as np
 from pareto_planner.planning import design_problem
 
-from analysis import figures, offline_flights, report
-from analysis.flight_record import FlightRecord
-from analysis.frontier import (
+from analysis.bags.flight_record import FlightRecord
+from analysis.outputs import figures, report
+from analysis.paper import offline_flights
+from analysis.paper.frontier import (
     FlightMetrics,
     analyse_controller,
     flight_metrics,
     group_by_controller,
 )
-from analysis.paper_results import evaluate_by_law
+from analysis.paper.paper_results import evaluate_by_law
 from quad_sim import plant, tracking
 
 
@@ -143,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-figures', action='store_true',
                         help='write summary.json, CSVs and report.md but no figures')
     args = parser.parse_args(argv)
-    from analysis.bag_reader import read_bags
+    from analysis.bags.bag_reader import read_bags
     records, problems, skipped, bags = [], [], [], []
     present = []
     for bag in args.bags:          # an MCAP file or a rosbag2 folder (the recorder's default)

@@ -1,0 +1,1 @@
+"""Recording and bag I/O: recorder, replay, reindex, MCAP reader and writer, flight record."""

@@ -1,0 +1,1 @@
+"""Graph access: the flight client that flies flights, the launcher with reserved domains."""

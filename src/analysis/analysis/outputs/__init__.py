@@ -1,0 +1,1 @@
+"""Outputs: figures, summary.json, CSVs, report.md, and the analyze CLI."""

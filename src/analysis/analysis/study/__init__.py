@@ -1,0 +1,1 @@
+"""Study orchestration: the study sequence, offline and graph backends, driver, experiment."""
