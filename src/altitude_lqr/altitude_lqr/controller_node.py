@@ -21,7 +21,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Odometry, Path
-from quad_sim.node_main import spin_1khz_node
+from quad_sim.node_main import spin_node
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -314,7 +314,7 @@ class ControllerNode(Node):
 
 def main(args=None) -> int:
     """Run the controller node until Ctrl-C or SIGTERM (exit code 2: refused parameters)."""
-    return spin_1khz_node(ControllerNode, args)
+    return spin_node(ControllerNode, args, 'controller')
 
 
 if __name__ == '__main__':

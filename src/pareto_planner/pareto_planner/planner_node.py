@@ -10,20 +10,17 @@ The controller the design is for is the parameter ``controller``, a SPEC
 Re-plans once after every accepted parameter change; a failed solve publishes metrics with
 level ERROR and no Path.
 """
-import gc
 import sys
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Path
+from quad_sim.node_main import spin_node
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
     ParameterDescriptor,
     SetParametersResult,
 )
-import rclpy
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from trajectory_msgs.msg import JointTrajectory
@@ -164,27 +161,8 @@ class PlannerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the planner until Ctrl-C / SIGTERM."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = PlannerNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        gc.freeze()
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (ValueError, InvalidParameterValueException, InvalidParameterTypeException) as exc:
-        print(f'planner: invalid parameters: {exc}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """Run the planner until Ctrl-C / SIGTERM (exit code 2: refused parameters)."""
+    return spin_node(PlannerNode, args, 'planner')
 
 
 if __name__ == '__main__':

@@ -1,4 +1,4 @@
-"""The 1 kHz nodes' main loop, written once (sim and controller share it).
+"""The nodes' main loop, written once (sim, controller and planner share it).
 
 EventsExecutor spun with a timeout (its spin() without one busy-waits and ignores SIGTERM in
 this rclpy build, see rclpy-notes), ``gc.freeze()`` after start-up (cuts the worst stalls),
@@ -25,14 +25,16 @@ STARTUP_REFUSALS = (ValueError, TypeError, InvalidParameterTypeException,
                     InvalidParameterValueException, ParameterException)
 
 
-def spin_1khz_node(make_node: Callable[[], Node], args=None) -> int:
-    """Create the node after rclpy.init, spin it until shutdown, clean up; the exit code."""
+def spin_node(make_node: Callable[[], Node], args=None, name: str = 'node') -> int:
+    """Create the node after rclpy.init, spin it until shutdown, clean up; the exit code.
+
+    ``name`` (the executable) starts the one-line refusal: ``sim: invalid parameters: ...``.
+    """
     rclpy.init(args=args)
     try:
         node = make_node()
     except STARTUP_REFUSALS as exc:
-        name = getattr(make_node, '__name__', 'node')
-        print(f'{name}: invalid parameters: {exc}', file=sys.stderr)
+        print(f'{name}: invalid parameters: {exc}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 2
     executor = EventsExecutor()

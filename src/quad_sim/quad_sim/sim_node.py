@@ -19,7 +19,6 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import QoSSubscriptionEventType
 from rclpy.exceptions import ParameterException
@@ -32,7 +31,7 @@ from std_srvs.srv import Trigger
 
 from quad_sim import flight as flight_core
 from quad_sim import interface, log_throttle, plant
-from quad_sim.node_main import spin_1khz_node
+from quad_sim.node_main import spin_node
 
 #: Wall-clock period of the lockstep watchdog that enforces command_timeout [s].
 WATCHDOG_PERIOD = 0.05
@@ -86,7 +85,7 @@ class MatchedTotal:
             self._event = None
 
 
-class StartupRefused(Exception):
+class StartupRefused(ValueError):
     """The node cannot start with the parameters it was given (one line, exit code 2)."""
 
 
@@ -335,15 +334,10 @@ def _make_node() -> SimNode:
         raise StartupRefused(str(exc)) from None
 
 
-def main(args=None) -> None:
+def main(args=None) -> int:
     """Run the simulator node until Ctrl-C or SIGTERM; exit code 2 on invalid parameters."""
-    try:
-        spin_1khz_node(_make_node, args)
-    except StartupRefused as exc:
-        rclpy.try_shutdown()
-        print(f'sim: invalid parameters: {exc}', file=sys.stderr, flush=True)
-        sys.exit(2)
+    return spin_node(_make_node, args, 'sim')
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())
