@@ -74,7 +74,8 @@ def _check_path_equals_core(path, metrics, design, frame='map'):
     assert float(metrics['E_design']) == pytest.approx(design.E, rel=1e-12)
 
 
-def test_planner_latches_replans_and_refuses(graph, probe):
+def _planner_with_first_plan(graph, probe) -> dict:
+    """Start the planner (mu = 10); subscribe only after its first plan; that plan's metrics."""
     graph.start('planner', 'pareto_planner', 'planner', ros_args=['-p', 'mu:=10.0'])
     # join late: only after the planner has published its first plan
     deadline = time.monotonic() + 30.0
@@ -82,32 +83,41 @@ def test_planner_latches_replans_and_refuses(graph, probe):
         graph.check_alive()
         time.sleep(0.1)
     assert 'plan 1:' in graph.log('planner'), graph.log('planner')
-    time.sleep(0.5)
     probe.subscribe()
     assert probe.spin_until(lambda: probe.paths and probe.metrics), graph.log('planner')
+    return _metrics(probe.metrics[-1])
+
+
+def test_a_late_joiner_gets_the_latched_plan(graph, probe):
+    first = _planner_with_first_plan(graph, probe)
     # the latched sample only: a late joiner may see that one sample delivered more than
     # once by Fast DDS (seen under load), never an older or another plan
     assert len({interface.path_digest(p) for p in probe.paths}) == 1
     assert {_metrics(m)['plan_id'] for m in probe.metrics} == {'1'}
-    first = _metrics(probe.metrics[-1])
     assert first['plan_id'] == '1' and first['status'] == 'optimal'
     assert first['solver_path'] == 'reduced' and first['lambda'] == '-20.0'
     core = TrajectoryDesigner(DesignProblem()).solve(10.0)
     _check_path_equals_core(probe.paths[-1], first, core)
 
-    # one accepted call changing several parameters: exactly one re-plan
+
+def test_one_call_of_several_parameters_makes_one_plan(graph, probe):
+    first = _planner_with_first_plan(graph, probe)
     results = probe.set_parameters(mu=1000.0, estimator='eq30', frame_id='odom')
     assert all(r.successful for r in results), results
     assert probe.spin_until(lambda: _metrics(probe.metrics[-1])['plan_id'] == '2')
     assert probe.spin_until(lambda: len(probe.paths) >= 2)
-    probe.spin_until(lambda: False, timeout=0.5)
     second = _metrics(probe.metrics[-1])
     assert second['plan_id'] == '2' and second['estimator'] == 'eq30'
     assert second['reference_digest'] != first['reference_digest']
     core2 = TrajectoryDesigner(DesignProblem(estimator='eq30')).solve(1000.0)
     _check_path_equals_core(probe.paths[-1], second, core2, frame='odom')
+    # the next accepted change is plan 3: the call above made exactly one plan
+    assert probe.set_parameters(mu=10.0)[0].successful
+    assert probe.spin_until(lambda: _metrics(probe.metrics[-1])['plan_id'] == '3')
 
-    # bad values are refused with a reason, and no plan is made
+
+def test_bad_values_are_refused_with_a_reason_and_make_no_plan(graph, probe):
+    _planner_with_first_plan(graph, probe)
     for name, value, word in (('mu', -1.0, 'mu'),
                               ('controller', 'lqr_poles:p1=-20,p2=5', 'p2=5 is out of range'),
                               ('controller', 'nolaw:x=1', 'unknown law'),
@@ -117,15 +127,20 @@ def test_planner_latches_replans_and_refuses(graph, probe):
         result = probe.set_parameters(**{name: value})[0]
         assert not result.successful, name
         assert word in result.reason, (name, result.reason)
-    probe.spin_until(lambda: False, timeout=0.5)
-    assert _metrics(probe.metrics[-1])['plan_id'] == '2'
+    # the next accepted change is plan 2: no refused value made a plan
+    assert probe.set_parameters(mu=20.0)[0].successful
+    assert probe.spin_until(lambda: _metrics(probe.metrics[-1])['plan_id'] == '2')
+    assert _metrics(probe.metrics[-1])['mu'] == '20.0'
+    graph.check_alive()
 
-    # the closed-loop-optimal design through the node
+
+def test_the_closed_loop_optimal_design_through_the_node(graph, probe):
+    _planner_with_first_plan(graph, probe)
     assert probe.set_parameters(design='closed_loop_optimal')[0].successful
-    assert probe.spin_until(lambda: _metrics(probe.metrics[-1])['plan_id'] == '3')
-    third = _metrics(probe.metrics[-1])
-    assert third['design'] == 'closed_loop_optimal' and third['status'] == 'optimal'
+    assert probe.spin_until(lambda: _metrics(probe.metrics[-1])['plan_id'] == '2')
+    second = _metrics(probe.metrics[-1])
+    assert second['design'] == 'closed_loop_optimal' and second['status'] == 'optimal'
     assert probe.spin_until(
-        lambda: interface.path_digest(probe.paths[-1]) == third['reference_digest'])
+        lambda: interface.path_digest(probe.paths[-1]) == second['reference_digest'])
     graph.check_alive()
     assert graph.stop()['planner'] == 0
