@@ -6,14 +6,12 @@ a rogue one (each a real DDS publisher with its own GID). Every wait is for a po
 signal: a state, a flight_end marker, a match count, a service answer.
 """
 import subprocess
-import time
 
 from analysis.graph.flight_client import FlightClient
 from analysis.graph.graph_launch import executable
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
-from quad_sim.sim_node import ERROR_LOG_PERIOD
 from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.parameter import Parameter
@@ -88,9 +86,9 @@ def gid_of(client: FlightClient, node_name: str) -> str:
     return '.'.join(format(b, '02x') for b in listed()[0].endpoint_gid)
 
 
-def sim_only(graph, client: FlightClient) -> None:
+def sim_only(graph, client: FlightClient, extra: tuple = ()) -> None:
     # the test itself commands: no command timeout while it sets up the rogue
-    graph.start('sim', 'quad_sim', 'sim', ros_args=['-p', 'command_timeout:=120.0'])
+    graph.start('sim', 'quad_sim', 'sim', ros_args=['-p', 'command_timeout:=120.0', *extra])
     client.wait_for_graph(controller=False)
 
 
@@ -225,7 +223,9 @@ def test_rogue_echoing_the_state_stamp_beside_the_controller_ends_the_flight(gra
 
 def test_malformed_thrust_stream_is_logged_throttled_and_the_flight_goes_on(graph, client,
                                                                           endpoints):
-    sim_only(graph, client)
+    # a throttle period longer than the test: one ERROR line per kind, whatever the pace
+    # (the held-back counts of later lines are unit-tested in quad_sim/test/test_log_throttle)
+    sim_only(graph, client, ('-p', 'error_log_period:=3600.0'))
     pub = endpoints.thrust(client)
     client._states.clear()
     flight_id = client.start_flight()
@@ -234,14 +234,11 @@ def test_malformed_thrust_stream_is_logged_throttled_and_the_flight_goes_on(grap
     wrong_count = interface.thrust_to_joint_state(HOVER, HOVER, 0)
     wrong_count.effort = [HOVER, HOVER, HOVER]
     nan = interface.thrust_to_joint_state(float('nan'), HOVER, 0)
-    sent = time.monotonic()
     for msg in [wrong_names] * 300 + [wrong_count] * 300 + [nan] * 300:
         pub.publish(msg)
     pub.publish(interface.thrust_to_joint_state(HOVER + 0.1, HOVER + 0.1, 0))
     # the same publisher's messages arrive in order: state t_1 means all 900 were handled
     wait_state(client, 1)
-    # the sim logged them all within this window: kind by kind, lines ERROR_LOG_PERIOD apart
-    window = time.monotonic() - sent
     stamps, states = recorded_states(client)
     assert stamps == [0, 1_000_000]
     np.testing.assert_array_equal(states, stepped(HOVER + 0.1, 1))
@@ -252,11 +249,7 @@ def test_malformed_thrust_stream_is_logged_throttled_and_the_flight_goes_on(grap
     log = graph.log('sim')
     malformed = [line for line in log.splitlines() if 'malformed thrust command' in line]
     non_finite = [line for line in log.splitlines() if 'non-finite values rejected' in line]
-    most = 1 + int(window / ERROR_LOG_PERIOD)
-    for lines, sent_of_kind in ((malformed, 600), (non_finite, 300)):
-        assert 1 <= len(lines) <= most, (window, lines)
-        held_back = [int(line.split('[')[-1].split()[0]) for line in lines[1:]]
-        assert len(lines) + sum(held_back) <= sent_of_kind
+    assert len(malformed) == 1 and len(non_finite) == 1, (malformed, non_finite)
     graph.check_alive()
 
 

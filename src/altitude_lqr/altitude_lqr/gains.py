@@ -61,8 +61,13 @@ def altitude_state_space(mass: float = MASS) -> tuple[np.ndarray, np.ndarray]:
 
 def closed_loop_matrix(gains: AltitudeGains, mass: float = MASS) -> np.ndarray:
     """Closed-loop matrix A - B K of Eqs. (12)-(13)."""
+    return feedback_matrix(gains.k1, gains.k2, mass)
+
+
+def feedback_matrix(k1, k2, mass: float = MASS) -> np.ndarray:
+    """A - B K of Eq. (12) closed by the state feedback K = [k1, k2] (any altitude law)."""
     a, b = altitude_state_space(mass)
-    return a - b @ np.array([[gains.k1, gains.k2]])
+    return a - b @ np.array([[k1, k2]])
 
 
 def equivalent_lqr_weights(gains: AltitudeGains,

@@ -25,9 +25,7 @@ class _StateFeedback(AltitudeLaw):
     batch_fields = ('k1', 'k2')
 
     def closed_loop_poles(self) -> np.ndarray:
-        m = gains.closed_loop_matrix(gains.AltitudeGains(0.0, 0.0, self.k1, self.k2),
-                                     self.model.mass)
-        return np.linalg.eigvals(m)
+        return np.linalg.eigvals(gains.feedback_matrix(self.k1, self.k2, self.model.mass))
 
     def discrete_closed_loop(self, dt: float) -> np.ndarray:
         ad, bd = _sampled_double_integrator(dt, self.model.mass)

@@ -47,7 +47,6 @@ class ReferenceSamples:
             raise ValueError('reference contains NaN or infinite altitudes')
         self.t_ns = t_ns
         self.z = z
-        self._exact = dict(zip(t_ns.tolist(), z.tolist(), strict=True))
         self._t = t_ns.astype(float)
         self.has_rates = v is not None and a is not None
         self.v = np.zeros_like(z) if v is None else np.asarray(v, dtype=float)
@@ -58,23 +57,23 @@ class ReferenceSamples:
         if not (np.all(np.isfinite(self.v)) and np.all(np.isfinite(self.a))):
             raise ValueError('reference velocity or acceleration is NaN or infinite')
         self._index = {t: i for i, t in enumerate(t_ns.tolist())}
-        self._v, self._a = self.v.tolist(), self.a.tolist()
+        self._z, self._v, self._a = z.tolist(), self.v.tolist(), self.a.tolist()
 
     def __len__(self) -> int:
         return self.t_ns.size
 
     def sample(self, stamp_ns: int) -> float:
         """Reference altitude at ``stamp_ns``: exact sample, else linear interpolation/hold."""
-        value = self._exact.get(stamp_ns)
-        if value is not None:
-            return value
+        i = self._index.get(stamp_ns)
+        if i is not None:
+            return self._z[i]
         return float(np.interp(float(stamp_ns), self._t, self.z))
 
     def sample_all(self, stamp_ns: int) -> tuple[float, float, float]:
         """(r, v_ref, a_ref) at ``stamp_ns``: the exact sample, else interpolated/held."""
         i = self._index.get(stamp_ns)
         if i is not None:
-            return self.z[i].item(), self._v[i], self._a[i]
+            return self._z[i], self._v[i], self._a[i]
         t = float(stamp_ns)
         return (float(np.interp(t, self._t, self.z)), float(np.interp(t, self._t, self.v)),
                 float(np.interp(t, self._t, self.a)))

@@ -6,7 +6,8 @@ aborted with std_srvs/Trigger services and announced with FLIGHT_START / FLIGHT_
 The stepping rules (lockstep, realtime) and the command authority (one commanding publisher
 per flight) live in :mod:`quad_sim.flight`; this node only tells them which publisher sent
 each command. Invalid start-up parameters end the process with exit code 2 and one line on
-stderr; repeated identical errors are logged at most once per :data:`ERROR_LOG_PERIOD`.
+stderr; repeated identical errors are logged at most once per ``error_log_period`` (default
+:data:`ERROR_LOG_PERIOD`).
 """
 import sys
 import time
@@ -109,6 +110,10 @@ class SimNode(Node):
         self.declare_parameter('flight_duration', 1.0, ParameterDescriptor(
             description='simulated duration of one flight [s]; round(duration/dt) steps',
             floating_point_range=_range(1e-3, 3600.0)))
+        self.declare_parameter('error_log_period', ERROR_LOG_PERIOD, ParameterDescriptor(
+            description='at most one ERROR line per kind of refused command in this many '
+                        'seconds (the next one says how many were held back)',
+            floating_point_range=_range(0.0, 86400.0), read_only=True))
         self.declare_parameter('command_timeout', 2.0, ParameterDescriptor(
             description='lockstep: wall seconds a step may wait for its command before the '
                         "flight ends with status 'timeout'",
@@ -135,7 +140,8 @@ class SimNode(Node):
                                                     self._on_thrust, interface.STREAM_QOS)
         self._matched_total = MatchedTotal(self._thrust_sub)
         self._sources = flight_core.CommandSources()
-        self._throttle = log_throttle.LogThrottle(ERROR_LOG_PERIOD)
+        self._throttle = log_throttle.LogThrottle(
+            self.get_parameter('error_log_period').value)
         self.create_service(Trigger, interface.START_FLIGHT_SERVICE, self._on_start)
         self.create_service(Trigger, interface.STOP_FLIGHT_SERVICE, self._on_stop)
         steady = Clock(clock_type=ClockType.STEADY_TIME)

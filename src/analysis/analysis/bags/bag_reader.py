@@ -29,7 +29,6 @@ import zlib
 
 from altitude_lqr.altitude_law import describe_law, law_from_status
 from altitude_lqr.law_registry import law_from_spec, poles_spec
-from altitude_lqr.reference import reference_with_rates
 from mcap.exceptions import EndOfFile
 from mcap.records import Channel, Chunk, ChunkIndex, DataEnd, Footer, Message, Schema
 from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
@@ -38,7 +37,7 @@ from rclpy.serialization import deserialize_message
 import yaml
 
 from analysis.bags import message_types
-from analysis.bags.flight_record import FlightRecord
+from analysis.bags.flight_record import FlightRecord, rates_from_knots
 from quad_sim import interface
 
 #: Topics read_bag deserialises to build flights (the others are only counted).
@@ -372,11 +371,6 @@ def read_bags(paths: list[str | os.PathLike]) -> list[BagContents]:
     return out
 
 
-def parse_key_values(msg) -> dict:
-    """DiagnosticStatus values by the graph's one parser, :func:`interface.parse_status`."""
-    return interface.parse_status(msg)
-
-
 def controller_of_status(values: dict) -> dict | None:
     """The controller a controller_status names (bags before the law plug-ins: p1, p2)."""
     controller = law_from_status(values)
@@ -530,11 +524,7 @@ def _build_flight(path: str, start: _Marker, end: _Marker | None, states: list, 
         ref_t, ref_z = interface.path_to_reference(reference)
         state = np.array([interface.odometry_to_state(s[2]) for s in states])
         thrust = np.array([interface.joint_state_to_thrust(u[2]) for u in thrusts])
-        rates = None
-        if context['knots'] is not None:
-            knot_t, _, knot_v, _ = context['knots']
-            samples = reference_with_rates(ref_t, ref_z, knot_t, knot_v)
-            rates = np.stack([samples.v, samples.a], axis=-1)
+        rates = rates_from_knots(ref_t, ref_z, context['knots'])
     except ValueError as exc:
         problems.append(f'{label}: {exc}: skipped')
         return None
@@ -582,7 +572,7 @@ def read_bag(path: str | os.PathLike) -> BagContents:
 
     starts, ends_by_id = [], {}
     for log_time, msg in by_topic.get(interface.FLIGHT_EVENTS_TOPIC, []):
-        marker = _Marker(log_time, parse_key_values(msg))
+        marker = _Marker(log_time, interface.parse_status(msg))
         if msg.name == interface.FLIGHT_START:
             starts.append(marker)
         elif msg.name == interface.FLIGHT_END:
@@ -606,11 +596,11 @@ def read_bag(path: str | os.PathLike) -> BagContents:
                             name, interface.STATE_TOPIC)
     thrust_runs = _pair_runs(_runs(stamped(interface.THRUST_TOPIC)), starts, ends, problems,
                              name, interface.THRUST_TOPIC)
-    design_items = [(t, parse_key_values(m)) for t, m in
+    design_items = [(t, interface.parse_status(m)) for t, m in
                     by_topic.get(interface.DESIGN_METRICS_TOPIC, [])]
     controller_items = []
     for t, m in by_topic.get(interface.CONTROLLER_STATUS_TOPIC, []):
-        values = parse_key_values(m)
+        values = interface.parse_status(m)
         controller = controller_of_status(values)
         if controller is not None:
             controller_items.append((t, (controller, str(values.get('reference_digest', '')))))

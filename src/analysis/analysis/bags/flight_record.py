@@ -8,9 +8,23 @@ from dataclasses import dataclass, field
 
 from altitude_lqr.altitude_law import AltitudeLaw
 from altitude_lqr.law_registry import build_law
+from altitude_lqr.reference import reference_with_rates
 import numpy as np
 
 from quad_sim import plant
+
+
+def rates_from_knots(t_ns: np.ndarray, z: np.ndarray, knots: tuple | None
+                     ) -> np.ndarray | None:
+    """Reference velocity and acceleration (R, 2) at the Path stamps from the plan's knots.
+
+    ``knots`` is (t, y, v, a); the rates are computed as the controller computes them. None
+    without knots.
+    """
+    if knots is None:
+        return None
+    samples = reference_with_rates(t_ns, z, knots[0], knots[2])
+    return np.stack([samples.v, samples.a], axis=-1)
 
 
 class ControllerNamed:

@@ -13,7 +13,6 @@ what it received, the same function the bag analysis uses.
 from dataclasses import dataclass
 
 from altitude_lqr.altitude_law import AltitudeLaw, law_from_status
-from altitude_lqr.reference import reference_with_rates
 from diagnostic_msgs.msg import DiagnosticStatus
 from nav_msgs.msg import Path
 import numpy as np
@@ -21,7 +20,7 @@ from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.parameter import Parameter
 from trajectory_msgs.msg import JointTrajectory
 
-from analysis.bags.flight_record import FlightRecord
+from analysis.bags.flight_record import FlightRecord, rates_from_knots
 from analysis.graph.flight_client import FlightClient, RecordedFlight
 from analysis.paper.frontier import FlightMetrics, flight_metrics
 from quad_sim import interface
@@ -215,11 +214,7 @@ class StudyDriver(FlightClient):
             raise RuntimeError(f'flight {flown.flight_id}: {flown.state.shape[0]} states and '
                                f'{flown.thrust.shape[0]} commands do not cover {steps} steps')
         ref_t, ref_z = interface.path_to_reference(path)
-        knots = self.knots.get(interface.path_issued_ns(path))
-        rates = None
-        if knots is not None:
-            samples = reference_with_rates(ref_t, ref_z, knots[0], knots[2])
-            rates = np.stack([samples.v, samples.a], axis=-1)
+        rates = rates_from_knots(ref_t, ref_z, self.knots.get(interface.path_issued_ns(path)))
         return FlightRecord(flight_id=flown.flight_id, bag='live', design=metrics,
                             controller=controller, reference_t_ns=ref_t, reference_z=ref_z,
                             t_ns=t_ns, state=flown.state[:steps + 1],
